@@ -1,0 +1,5 @@
+import sys
+
+from famsim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,112 @@
+"""Metrics of recorded responses (design.md 7). Reads arrays only; integrates nothing.
+
+Conventions: ``x_ss`` is the mean over the last 2 % of the record (at least 10 samples), so
+sensor noise does not set it; times are from the start of the record; a metric a response does
+not have (no overshoot, fewer than two extrema) is ``None``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from famsim import fam
+from famsim.rig import fam_vector
+from famsim.scene import CaseConfig
+
+
+def _tail(x: np.ndarray) -> np.ndarray:
+    return x[-max(10, len(x) // 50):]
+
+
+def _extrema(t: np.ndarray, y: np.ndarray, floor: float) -> list[tuple[float, float]]:
+    """Alternating local extrema (t, y) of y about zero whose |y| exceeds ``floor``."""
+    out: list[tuple[float, float]] = []
+    sign = np.sign(y)
+    start = 0
+    for k in range(1, len(y) + 1):  # one extremum per lobe between zero crossings
+        if k == len(y) or sign[k] != sign[start]:
+            lobe = slice(start, k)
+            j = start + int(np.argmax(np.abs(y[lobe])))
+            if abs(y[j]) > floor and sign[j] != 0 and j not in (0, len(y) - 1):
+                if out and np.sign(out[-1][1]) == sign[j]:
+                    if abs(y[j]) > abs(out[-1][1]):
+                        out[-1] = (float(t[j]), float(y[j]))
+                else:
+                    out.append((float(t[j]), float(y[j])))
+            start = k
+    return out
+
+
+def response_metrics(t: np.ndarray, x: np.ndarray) -> dict[str, float | None]:
+    """Step-response metrics of x(t) (design.md 7)."""
+    x_ss = float(np.mean(_tail(x)))
+    k_peak = int(np.argmax(x))
+    x_peak = float(x[k_peak])
+    scale = abs(x_ss) if x_ss else float(np.max(np.abs(x))) or 1.0
+    overshoot = max(0.0, 100.0 * (x_peak - x_ss) / scale)
+    outside = np.flatnonzero(np.abs(x - x_ss) > 0.02 * scale)
+    t_settle = float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
+    # Extrema of the ringing about x_ss, above the noise of the final segment.
+    noise = float(np.std(_tail(x)))
+    ext = _extrema(t, x - x_ss, max(5.0 * noise, 1e-4 * scale))
+    wd = None
+    if len(ext) >= 2:
+        half_periods = np.diff([e[0] for e in ext])
+        wd = math.pi / float(np.mean(half_periods))
+    zeta = None
+    if overshoot > 0.0 and ext:
+        ln_os = math.log(overshoot / 100.0)
+        zeta = -ln_os / math.sqrt(math.pi**2 + ln_os**2)
+    wn = wd / math.sqrt(1.0 - zeta**2) if wd is not None and zeta is not None else None
+    return {"x_ss": x_ss, "x_peak": x_peak, "overshoot_pct": overshoot,
+            "t_peak": float(t[k_peak]), "t_settle_2pct": t_settle, "wd_rad_s": wd,
+            "zeta_app": zeta, "wn_app": wn}
+
+
+def delay_s(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray, max_lag_s: float = 0.05) -> float:
+    """Lag of x_act behind x_des (s, > 0 = actual lags) maximizing their cross-correlation
+    (Pearson over the overlap, parabolic refinement around the best sample lag).
+
+    The search is kept within +-max_lag_s, well under a half period of the coupled mode
+    (~90 ms here), so that a ringing response cannot lock onto the wrong cycle."""
+    dt = float(t[1] - t[0])
+    n = len(t)
+    max_lag = min(int(round(max_lag_s / dt)), n // 2)
+    a = x_act - x_act.mean()
+    b = x_des - x_des.mean()
+    lags = np.arange(-max_lag, max_lag + 1)
+    corr = np.empty(len(lags))
+    for j, lag in enumerate(lags):
+        aa = a[lag:] if lag >= 0 else a[:lag]
+        bb = b[:n - lag] if lag >= 0 else b[-lag:]
+        den = math.sqrt(float(aa @ aa) * float(bb @ bb))
+        corr[j] = float(aa @ bb) / den if den > 0 else 0.0
+    j = int(np.argmax(corr))
+    frac = 0.0
+    if 0 < j < len(lags) - 1:
+        c0, c1, c2 = corr[j - 1], corr[j], corr[j + 1]
+        den = c0 - 2 * c1 + c2
+        frac = 0.5 * (c0 - c2) / den if den < 0 else 0.0
+    return (lags[j] + frac) * dt
+
+
+def emulation_metrics(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray) -> dict[str, float]:
+    err = x_act - x_des
+    peak = float(np.max(np.abs(x_des))) or 1.0
+    return {"nrmse": float(np.sqrt(np.mean(err**2)) / peak),
+            "delay_ms": 1e3 * delay_s(t, x_act, x_des),
+            "max_abs_err_m": float(np.max(np.abs(err)))}
+
+
+def linearized(case: CaseConfig, x_op: float) -> dict[str, float]:
+    """Coupled FAM + load linearized at the operating point x_op (design.md 3):
+    k_F = -dF/dx, wn = sqrt((k + k_F)/m), zeta = c / (2 sqrt((k + k_F) m))."""
+    load = case.load
+    k_f = float(fam.fam_stiffness(case.pressure.value, x_op / case.fam.L0, fam_vector(case)))
+    k_tot = load.k + k_f
+    zeta = load.c / (2.0 * math.sqrt(k_tot * load.m))
+    wn = math.sqrt(k_tot / load.m)
+    wd = wn * math.sqrt(1.0 - zeta**2) if zeta < 1.0 else None
+    return {"k_fam": k_f, "wn_lin": wn, "zeta_lin": zeta, "wd_lin": wd}

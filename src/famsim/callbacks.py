@@ -1,0 +1,227 @@
+"""MuJoCo step callbacks: FAM tendon force and hydraulic cylinder dynamics.
+
+famsim's custom actuators are MuJoCo ``general`` actuators with ``dyntype="user"`` and/or
+``biastype="user"``; their physics lives in :mod:`famsim.fam` and :mod:`famsim.hydraulics` and is
+reached through ``mjcb_act_dyn`` (activation rates: chamber psi, spool) and ``mjcb_act_bias``
+(forces). Every parameter is read from the model itself (``actuator_user``: a kind code, then the
+parameter vector), so the callbacks are pure functions of (mjModel, mjData): any number of
+famsim models, in any thread, share one installation without fighting over it.
+
+The callbacks are numba ``cfunc``s: no Python and no GIL per call. They receive raw ``mjModel*``
+and ``mjData*``; the word offsets of the few struct members they read are measured once per
+process from a probe model (the pointer value of each numpy view is looked up in the struct), so
+no header layout is hard-coded. The offsets are compile-time constants, so these small wrappers
+are compiled per process; the physics they call is cached on disk.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import functools
+import threading
+from collections.abc import Iterator
+
+import mujoco
+import numpy as np
+from numba import carray, cfunc, types
+from numba.extending import intrinsic
+
+from famsim import fam, hydraulics as hy
+
+# Actuator kinds (actuator_user[:, 0]).
+KIND_FAM = 1.0
+KIND_CYLINDER = 2.0
+KIND_CYLINDER_REDUCED = 3.0
+NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS)
+
+ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2}
+
+_PROBE_XML = f"""
+<mujoco>
+  <size nuser_actuator="{NUSER}"/>
+  <worldbody>
+    <body name="a"><joint name="s" type="slide"/><geom size=".1"/>
+      <site name="p"/></body>
+    <body name="b" mocap="true"><site name="q"/></body>
+  </worldbody>
+  <tendon><spatial name="t"><site site="p"/><site site="q"/></spatial></tendon>
+  <actuator>
+    <general name="c" joint="s" dyntype="user" actdim="2" biastype="user"/>
+    <general tendon="t" biastype="user"/>
+  </actuator>
+  <sensor><actuatorfrc actuator="c"/></sensor>
+</mujoco>
+"""
+
+_DATA_FIELDS = ("act", "act_dot", "ctrl", "actuator_length", "actuator_velocity")
+_MODEL_FIELDS = ("actuator_user", "actuator_actadr")
+
+
+def _word_offset(struct_address: int, array: np.ndarray, name: str) -> int:
+    """Index of the 8-byte word of a struct that holds ``array``'s data pointer."""
+    target = array.ctypes.data
+    chunk = 4096
+    for start in range(0, 1 << 20, chunk):  # mjData is ~160 kB; the bound only guards a bug
+        words = np.ctypeslib.as_array((ctypes.c_uint64 * chunk).from_address(struct_address + 8 * start))
+        hits = np.flatnonzero(words == target)
+        if hits.size:
+            return start + int(hits[0])
+    raise RuntimeError(f"cannot locate mjData/mjModel member {name!r}")
+
+
+@functools.cache
+def _offsets() -> dict[str, int]:
+    m = mujoco.MjModel.from_xml_string(_PROBE_XML)
+    d = mujoco.MjData(m)
+    out = {f: _word_offset(d._address, getattr(d, f), f) for f in _DATA_FIELDS}
+    out |= {f: _word_offset(m._address, getattr(m, f), f) for f in _MODEL_FIELDS}
+    return out
+
+
+@intrinsic
+def _f64_at(typingctx, addr):
+    sig = types.CPointer(types.float64)(types.uint64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i32_at(typingctx, addr):
+    sig = types.CPointer(types.int32)(types.uint64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
+
+    return sig, codegen
+
+
+_SIG = types.float64(types.CPointer(types.uint64), types.CPointer(types.uint64), types.int32)
+
+
+@functools.cache
+def _compiled():
+    """Compile the two cfuncs for this process's struct layout."""
+    o = _offsets()
+    n_words = max(o.values()) + 1
+    o_act, o_act_dot, o_ctrl = o["act"], o["act_dot"], o["ctrl"]
+    o_len, o_vel = o["actuator_length"], o["actuator_velocity"]
+    o_user, o_adr = o["actuator_user"], o["actuator_actadr"]
+    nuser = NUSER
+    i_psi_a, i_psi_b, i_u, i_w = hy.PSI_A, hy.PSI_B, hy.SPOOL, hy.SPOOL_RATE
+    i_ru, i_rw = hy.R_SPOOL, hy.R_SPOOL_RATE
+    i_kv = hy.KV
+    psi_rates, spool_acceleration = hy.psi_rates, hy.spool_acceleration
+    chamber_pressures, hydraulic_force = hy.chamber_pressures, hy.hydraulic_force
+    stribeck_relief, valve_velocity, stall_forces = hy.stribeck_relief, hy.valve_velocity, hy.stall_forces
+    spool_opening = hy.spool_opening
+    fam_force, i_l0 = fam.fam_force, fam.L0
+
+    @cfunc(_SIG)
+    def act_dyn(m, d, i):
+        mw = carray(m, (n_words,))
+        dw = carray(d, (n_words,))
+        prm = carray(_f64_at(mw[o_user] + np.uint64(8 * nuser * i)), (nuser,))
+        kind = prm[0]
+        p = prm[1:]
+        adr = carray(_i32_at(mw[o_adr]), (i + 1,))[i]
+        act = carray(_f64_at(dw[o_act] + np.uint64(8 * adr)), (4,))
+        act_dot = carray(_f64_at(dw[o_act_dot] + np.uint64(8 * adr)), (4,))
+        u_cmd = carray(_f64_at(dw[o_ctrl]), (i + 1,))[i]
+        if kind == 2.0:
+            x = carray(_f64_at(dw[o_len]), (i + 1,))[i]
+            v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
+            ra, rb = psi_rates(x, v, act[i_psi_a], act[i_psi_b], act[i_u], p)
+            act_dot[i_psi_a] = ra
+            act_dot[i_psi_b] = rb
+            act_dot[i_u] = act[i_w]
+            act_dot[i_w] = spool_acceleration(act[i_u], act[i_w], u_cmd, p)
+        elif kind == 3.0:
+            act_dot[i_ru] = act[i_rw]
+            act_dot[i_rw] = spool_acceleration(act[i_ru], act[i_rw], u_cmd, p)
+        return 0.0
+
+    @cfunc(_SIG)
+    def act_bias(m, d, i):
+        mw = carray(m, (n_words,))
+        dw = carray(d, (n_words,))
+        prm = carray(_f64_at(mw[o_user] + np.uint64(8 * nuser * i)), (nuser,))
+        kind = prm[0]
+        p = prm[1:]
+        length = carray(_f64_at(dw[o_len]), (i + 1,))[i]
+        if kind == 1.0:  # FAM on a tendon: pulls (negative tendon force)
+            pressure = carray(_f64_at(dw[o_ctrl]), (i + 1,))[i]
+            l0 = p[i_l0]
+            return -fam_force(pressure, (l0 - length) / l0, p)
+        adr = carray(_i32_at(mw[o_adr]), (i + 1,))[i]
+        act = carray(_f64_at(dw[o_act] + np.uint64(8 * adr)), (4,))
+        v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
+        if kind == 2.0:
+            pa, pb, _, _ = chamber_pressures(length, act[i_psi_a], act[i_psi_b], p)
+            return hydraulic_force(pa, pb, p) + stribeck_relief(v, p)
+        if kind == 3.0:
+            # Incompressible oil: the force F that makes the valve pass exactly the flow the
+            # piston speed needs, F = kv (v_valve(u, F) - v); g(F) is increasing, so bisect.
+            u = spool_opening(act[i_ru], p)
+            lo, hi = stall_forces(p)
+            span = hi - lo
+            lo -= span
+            hi += span
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if mid - p[i_kv] * (valve_velocity(u, mid, p) - v) > 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+            return 0.5 * (lo + hi) + stribeck_relief(v, p)
+        return 0.0
+
+    return act_dyn, act_bias
+
+
+class _Installation:
+    """The process's single installation of famsim's MuJoCo callbacks.
+
+    MuJoCo's callbacks are process-global C function pointers, so this one object (and only it)
+    sets and clears them: the first user installs, the last one out removes them, and anything
+    else already installed there is refused rather than overwritten.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._users = 0
+
+    @contextlib.contextmanager
+    def __call__(self) -> Iterator[None]:
+        dyn, bias = _compiled()
+        with self._lock:
+            if self._users == 0:
+                for getter in (mujoco.get_mjcb_act_dyn, mujoco.get_mjcb_act_bias):
+                    if getter() is not None:
+                        raise RuntimeError("MuJoCo actuator callbacks are already set by other code")
+                mujoco.set_mjcb_act_dyn(dyn.ctypes)
+                mujoco.set_mjcb_act_bias(bias.ctypes)
+            self._users += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._users -= 1
+                if self._users == 0:
+                    mujoco.set_mjcb_act_dyn(None)
+                    mujoco.set_mjcb_act_bias(None)
+
+
+installed = _Installation()
+"""Context manager: ``with installed(): mujoco.mj_step(...)``. Re-entrant and thread-safe."""
+
+
+def actuator_user(kind: float, params: np.ndarray) -> list[float]:
+    """The ``user`` data of a famsim actuator: kind code, parameter vector, zero padding."""
+    row = [kind, *map(float, params)]
+    if len(row) > NUSER:
+        raise ValueError("too many actuator parameters")
+    return row + [0.0] * (NUSER - len(row))

@@ -1,0 +1,82 @@
+"""Command line: ``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from famsim.paths import scene_path
+from famsim.scene import SceneError, load_scene, with_overrides
+from famsim.sim import DivergenceError
+
+DEFAULT_SCENE = "paper_table1.yaml"
+
+
+def _fmt(v, scale=1.0, spec=".2f") -> str:
+    return "-" if v is None else format(v * scale, spec)
+
+
+_HEADER = (f"{'case':<10} {'ctrl':<6} {'x_ss des/act (mm)':>18} {'OS des/act (%)':>15} "
+           f"{'wd des/act (rad/s)':>19} {'zeta_app des/act':>17} {'NRMSE %':>8} {'delay ms':>9} "
+           f"{'RTF':>6}")
+
+
+def _row(e: dict) -> str:
+    d, a, em = e["desired"], e["actual"], e["emulation"]
+    rtf = e["sim_time_s"] / e["wall_s"] if e["wall_s"] else float("nan")
+    return (f"{e['name']:<10} {e['controller']['type']:<6} "
+            f"{_fmt(d['x_ss'], 1e3):>8} /{_fmt(a['x_ss'], 1e3):>8} "
+            f"{_fmt(d['overshoot_pct'], 1, '.1f'):>6} /{_fmt(a['overshoot_pct'], 1, '.1f'):>6} "
+            f"{_fmt(d['wd_rad_s']):>8} /{_fmt(a['wd_rad_s']):>8}  "
+            f"{_fmt(d['zeta_app'], 1, '.3f'):>7} /{_fmt(a['zeta_app'], 1, '.3f'):>7} "
+            f"{_fmt(em['nrmse'], 100):>8} {_fmt(em['delay_ms']):>9} {rtf:>6.1f}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    scene = load_scene(args.scene or scene_path(DEFAULT_SCENE))
+    cases = [scene.case(args.case)] if args.case else list(scene.cases)
+    if args.controller:
+        cases = [with_overrides(c, controller={"type": args.controller}) for c in cases]
+    out = Path(args.out) if args.out else Path("runs") / scene.name
+    from famsim.runner import run_scene  # imports matplotlib and numba only when running
+
+    print(f"famsim: {scene.name} ({len(cases)} case{'s' * (len(cases) != 1)}) -> {out}/")
+    print(_HEADER)
+    t0 = time.perf_counter()
+    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True))
+    print(f"wrote {out}/summary.json, {len(cases)} CSV + PNG, overview.png "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="famsim", description="FAM load-emulator testbed")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scene headless and write summary, CSV and figures")
+    run.add_argument("scene", nargs="?", help=f"scene YAML (default: the shipped {DEFAULT_SCENE})")
+    run.add_argument("--out", help="output folder (default: runs/<scene name>/)")
+    run.add_argument("--case", help="run only this case")
+    run.add_argument("--controller", choices=("pi", "pi_ff"), help="override every case's controller")
+    run.set_defaults(func=cmd_run)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        print(f"famsim: error: {exc}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, ValueError) as exc:  # a missing or broken MJCF, a bad file
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"famsim: error: {first}", file=sys.stderr)
+        return 2
+    except DivergenceError as exc:
+        print(f"famsim: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("famsim: interrupted; no output written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

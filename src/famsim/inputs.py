@@ -1,0 +1,20 @@
+"""FAM pressure inputs P(t) (gauge, Pa)."""
+
+from __future__ import annotations
+
+import math
+
+from famsim.scene import PressureConfig
+
+
+def pressure_at(cfg: PressureConfig, t: float) -> float:
+    """P(t): 0 before t0; then a step to ``value``, a ramp to it over ``ramp_time``, or a sine
+    of ``amplitude`` and ``frequency_hz`` about it (never below 0)."""
+    if t < cfg.t0:
+        return 0.0
+    tau = t - cfg.t0
+    if cfg.type == "step":
+        return cfg.value
+    if cfg.type == "ramp":
+        return cfg.value * min(tau / cfg.ramp_time, 1.0)
+    return max(0.0, cfg.value + cfg.amplitude * math.sin(2.0 * math.pi * cfg.frequency_hz * tau))

@@ -1,0 +1,72 @@
+"""Emulated loads: what the admittance controller integrates under the measured FAM force.
+
+A load advances one control tick under the force held over that tick (zero-order hold, as the
+real controller sees it) and returns its displacement, velocity and acceleration along the FAM
+line (x up = FAM contraction).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+
+class Load(Protocol):
+    def reset(self) -> None: ...
+
+    def step(self, force: float) -> tuple[float, float, float]:
+        """Advance one tick under ``force`` (N, FAM tension); return (x, v, a)."""
+        ...
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a Taylor series (small dense matrices)."""
+    norm = np.abs(a).sum(axis=1).max()
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.25))) if norm > 0.25 else 0)
+    a = a / 2.0**squarings
+    term = np.eye(len(a))
+    out = term.copy()
+    for n in range(1, 20):
+        term = term @ a / n
+        out += term
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
+class MassSpringDamper:
+    """Eq. 12, m x'' + c x' + k x = F - m g, on a rope: x >= 0 (design.md 1, 3).
+
+    The tick is integrated exactly for the held force (matrix exponential of the linear ODE), so
+    the only discretization error of the emulated load is the hold itself.
+    """
+
+    def __init__(self, m: float, k: float, c: float, g: float, dt: float) -> None:
+        self.m, self.k, self.c, self.g = m, k, c, g
+        a = np.zeros((3, 3))
+        a[0, 1] = 1.0
+        a[1, 0], a[1, 1], a[1, 2] = -k / m, -c / m, 1.0 / m
+        e = expm(a * dt)
+        # Plain floats: this runs every tick, and numpy scalars are slow in Python arithmetic.
+        self._p00, self._p01, self._g0 = (float(v) for v in e[0])
+        self._p10, self._p11, self._g1 = (float(v) for v in e[1])
+        self.reset()
+
+    def reset(self) -> None:
+        self.x = 0.0
+        self.v = 0.0
+
+    def acceleration(self, force: float) -> float:
+        return (force - self.m * self.g - self.c * self.v - self.k * self.x) / self.m
+
+    def step(self, force: float) -> tuple[float, float, float]:
+        net = force - self.m * self.g
+        x0, v0 = self.x, self.v
+        x = self._p00 * x0 + self._p01 * v0 + self._g0 * net
+        v = self._p10 * x0 + self._p11 * v0 + self._g1 * net
+        if x <= 0.0:  # the rope holds the load at its rest length
+            self.x = self.v = 0.0
+            return 0.0, 0.0, 0.0
+        self.x, self.v = x, v
+        return x, v, (net - self.c * v - self.k * x) / self.m

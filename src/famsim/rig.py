@@ -1,0 +1,130 @@
+"""Model building: the dynamometer rig and the direct-coupled twin, from MJCF + a case config.
+
+Both start from the shipped MJCF files and are edited through ``mujoco.MjSpec`` (masses, stroke,
+friction, geometry that depends on L0, and the actuator user data that carry the physics
+parameters to :mod:`famsim.callbacks`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from famsim import fam, hydraulics as hy
+from famsim.callbacks import (KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, NUSER,
+                              actuator_user)
+from famsim.paths import mjcf_path
+from famsim.scene import CaseConfig
+
+
+def fam_vector(case: CaseConfig) -> np.ndarray:
+    """The FAM parameter vector of :mod:`famsim.fam` for this case."""
+    return fam.fam_params(case.fam.L0, math.radians(case.fam.theta0_deg))
+
+
+def cylinder_vector(case: CaseConfig) -> np.ndarray:
+    """The cylinder parameter vector of :mod:`famsim.hydraulics` for this case."""
+    cyl, valve, fr = case.cylinder, case.valve, case.friction
+    a_a, a_b = hy.piston_areas(cyl.bore, cyl.rod)
+    p = np.zeros(hy.N_PARAMS)
+    p[hy.A_A], p[hy.A_B] = a_a, a_b
+    p[hy.V_A0], p[hy.V_B0] = cyl.dead_volume_a, cyl.dead_volume_b
+    p[hy.L_S], p[hy.X0] = cyl.stroke, 0.5 * cyl.stroke  # x = 0 at mid-stroke (design.md 1)
+    p[hy.E] = cyl.bulk_modulus
+    p[hy.P_S], p[hy.P_T], p[hy.P_R] = cyl.supply_pressure, cyl.tank_pressure, cyl.relief_pressure
+    p[hy.C_V], p[hy.DP_LAM] = valve.c_v, cyl.laminar_dp
+    p[hy.OMEGA_V], p[hy.ZETA_V], p[hy.U_MAX] = 2 * math.pi * valve.bandwidth_hz, valve.damping, valve.u_max
+    p[hy.F_C], p[hy.F_S], p[hy.V_STRIBECK] = fr.coulomb, fr.static, fr.stribeck_velocity
+    p[hy.KV] = cyl.reduced_kv
+    return p
+
+
+def _configure_fam(spec: mujoco.MjSpec, case: CaseConfig) -> None:
+    """FAM tendon rope limit and actuator; the anchor sits L0 above the clevis at x = 0."""
+    spec.nuser_actuator = NUSER
+    spec.tendon("fam").range = [0.0, case.fam.L0]
+    spec.tendon("fam").width = case.fam.r0
+    act = spec.actuator("fam")
+    act.userdata = actuator_user(KIND_FAM, fam_vector(case))
+    act.ctrlrange = [0.0, 1e6]
+    spec.option.timestep = case.sim.timestep
+    spec.option.gravity = [0.0, 0.0, -case.sim.gravity]
+
+
+def _world_z(spec: mujoco.MjSpec, site: str) -> float:
+    """World height of a site at qpos0 (bodies here have no rotation)."""
+    s = spec.site(site)
+    z, body = s.pos[2], s.parent
+    while body.name != "world":
+        z += body.pos[2]
+        body = body.parent
+    return float(z)
+
+
+def _place_anchor(spec: mujoco.MjSpec, body: str, l0: float) -> None:
+    """Move ``body`` (holding site fam_anchor) so the FAM is exactly l0 long at x = 0."""
+    gap = _world_z(spec, "fam_anchor") - _world_z(spec, "fam_clevis")
+    spec.body(body).pos[2] += l0 - gap
+
+
+def build_rig(case: CaseConfig) -> mujoco.MjModel:
+    """The dynamometer with this case's cylinder, valve, friction and FAM."""
+    spec = mujoco.MjSpec.from_file(str(mjcf_path("dynamometer.xml")))
+    _configure_fam(spec, case)
+    _place_anchor(spec, "crosshead", case.fam.L0)
+    cyl, fr = case.cylinder, case.friction
+    piston_mass = cyl.moving_mass - cyl.clevis_mass - cyl.load_cell_mass
+    for geom, mass in (("piston_head", 0.55 * piston_mass), ("rod", 0.45 * piston_mass),
+                       ("load_cell", cyl.load_cell_mass), ("clevis", cyl.clevis_mass)):
+        spec.geom(geom).mass = mass
+    joint = spec.joint("piston")
+    joint.range = [-0.5 * cyl.stroke, 0.5 * cyl.stroke]
+    joint.damping = [fr.viscous, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
+    joint.frictionloss = fr.static  # Stribeck relief in the callback brings it down to F_C
+    act = spec.actuator("cylinder")
+    full = cyl.model == "full"
+    act.actdim = 4 if full else 2
+    act.userdata = actuator_user(KIND_CYLINDER if full else KIND_CYLINDER_REDUCED,
+                                 cylinder_vector(case))
+    act.ctrlrange = [-case.valve.u_max, case.valve.u_max]
+    return spec.compile()
+
+
+def build_direct(case: CaseConfig) -> mujoco.MjModel:
+    """The desired system: the same FAM pulling the mass-spring-damper of eq. 12 directly."""
+    spec = mujoco.MjSpec.from_file(str(mjcf_path("msd_direct.xml")))
+    _configure_fam(spec, case)
+    _place_anchor(spec, "anchor", case.fam.L0)
+    load = case.load
+    spec.geom("mass").mass = load.m
+    joint = spec.joint("x")
+    joint.stiffness = [load.k, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
+    joint.damping = [load.c, 0.0, 0.0]
+    return spec.compile()
+
+
+@dataclass(frozen=True)
+class RigIndex:
+    """Addresses in the rig model that the simulation reads every tick."""
+
+    cylinder: int
+    fam: int
+    act_adr: int
+    qpos: int
+    qvel: int
+    force_sensor: int
+    force_axis_sign: float
+
+    @classmethod
+    def of(cls, m: mujoco.MjModel) -> RigIndex:
+        cyl = m.actuator("cylinder").id
+        joint = m.joint("piston")
+        sensor = m.sensor("load_cell")
+        # The force sensor reports the force on the clevis from the load cell in the sensor
+        # frame (z up); the FAM's tension pulls the clevis up, so the cell holds it down.
+        return cls(cylinder=cyl, fam=m.actuator("fam").id, act_adr=int(m.actuator_actadr[cyl]),
+                   qpos=int(joint.qposadr[0]), qvel=int(joint.dofadr[0]),
+                   force_sensor=int(sensor.adr[0]) + 2, force_axis_sign=-1.0)

@@ -1,0 +1,102 @@
+"""Headless runs of a scene: simulate each case, compute metrics, write the output folder.
+
+Outputs go to a temporary sibling folder that is renamed onto the destination only when every
+case has finished, so a failed or interrupted run leaves no half-written folder behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from famsim.analysis import emulation_metrics, linearized, response_metrics
+from famsim.plots import case_figure, overview_figure
+from famsim.scene import CaseConfig, Scene
+from famsim.sim import COLUMNS, Record, Simulation
+
+
+def case_summary(case: CaseConfig, rec: Record) -> dict:
+    """The summary.json entry of one case."""
+    t = rec["t"]
+    desired = response_metrics(t, rec["x_des"])
+    load = case.load
+    return {
+        "name": case.name,
+        "load": {"type": "mass_spring_damper", "m": load.m, "k": load.k, "zeta": load.zeta,
+                 "c": load.c, **linearized(case, desired["x_ss"])},
+        "controller": asdict(case.controller),
+        "cylinder_model": case.cylinder.model,
+        "pressure": asdict(case.pressure),
+        "desired": desired,
+        "actual": response_metrics(t, rec["x_act"]),
+        "emulation": emulation_metrics(t, rec["x_act"], rec["x_des"]),
+        "hit_end_stop": rec.hit_end_stop,
+        "sim_time_s": float(t[-1]),
+        "wall_s": rec.wall_s,
+        "wall_desired_s": rec.wall_desired_s,
+    }
+
+
+def _json_safe(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def write_csv(rec: Record, path: Path) -> None:
+    np.savetxt(path, rec.data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
+
+
+def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
+              on_case: Callable[[dict], None] | None = None, figures: bool = True) -> dict:
+    """Run ``cases`` (default: all of the scene) and write ``out`` atomically; return the summary."""
+    cases = list(scene.cases if cases is None else cases)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        entries, items = [], []
+        for case in cases:
+            rec = Simulation(case).run()
+            entry = case_summary(case, rec)
+            entries.append(entry)
+            write_csv(rec, tmp / f"{case.name}.csv")
+            nrmse = entry["emulation"]["nrmse"]
+            title = f"{case.name}: m={case.load.m:g} k={case.load.k:g} zeta={case.load.zeta:g} ({case.controller.type})"
+            if figures:
+                case_figure(rec, title, nrmse, tmp / f"{case.name}.png")
+            items.append((f"{case.name} ({case.controller.type})", rec, nrmse))
+            if on_case:
+                on_case(entry)
+        if figures:
+            overview_figure(items, scene.name, tmp / "overview.png")
+        summary = _json_safe({"scene": scene.name, "source": scene.source, "cases": entries})
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        _replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return summary
+
+
+def _replace_dir(new: Path, dest: Path) -> None:
+    """Move ``new`` onto ``dest``, replacing a previous run's folder only at the very end."""
+    if dest.exists():
+        old = dest.with_name(f".{dest.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        dest.rename(old)
+        new.rename(dest)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        new.rename(dest)

@@ -1,0 +1,277 @@
+"""The simulation object: rig + callbacks + admittance controller + emulated load + desired twin.
+
+One control tick (zero-order hold at the controller rate):
+  1. read the load cell and the LVDT of the rig (noise, range, tare, filter);
+  2. advance the emulated load under the measured force -> x_ref, v_ref, a_ref;
+  3. position controller -> valve command; FAM pressure from the input profile;
+  4. step the rig and the direct-coupled twin (same FAM, same load, no cylinder) through the
+     tick with MuJoCo (famsim's callbacks supply the FAM and cylinder physics).
+
+The viewer and the batch runner both drive this object; nothing downstream integrates physics.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from famsim import callbacks, hydraulics as hy
+from famsim.control import PositionController
+from famsim.inputs import pressure_at
+from famsim.loads import MassSpringDamper
+from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector
+from famsim.scene import CaseConfig
+from famsim.sensors import LoadCell, Lvdt
+
+COLUMNS = ("t", "x_des", "x_ref", "x_act", "F_cell", "P_A", "P_B", "u_cmd", "spool")
+
+
+class DivergenceError(RuntimeError):
+    """The physics blew up (non-finite state or MuJoCo's bad-acceleration warning)."""
+
+
+@dataclass(frozen=True)
+class Record:
+    """Arrays sampled at the control rate, one row per tick (columns: :data:`COLUMNS`)."""
+
+    data: np.ndarray
+    hit_end_stop: bool
+    wall_s: float = float("nan")  # emulation (rig + controller + recording) wall time
+    wall_desired_s: float = float("nan")  # direct-coupled twin wall time
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[:, COLUMNS.index(name)]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything needed to resume a run exactly: MuJoCo states (act holds the chamber psi and
+    the spool) and the controller-side states."""
+
+    tick: int
+    rig: np.ndarray
+    direct: np.ndarray
+    load: tuple[float, float]
+    integral: float
+    filter: tuple[float, float, bool] | None
+
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+class Simulation:
+    def __init__(self, case: CaseConfig) -> None:
+        self.case = case
+        self.dt = 1.0 / case.controller.rate_hz
+        self.substeps = case.substeps
+        self.n_ticks = case.n_ticks
+        self.rig_model = build_rig(case)
+        self.direct_model = build_direct(case)
+        self.rig = mujoco.MjData(self.rig_model)
+        self.direct = mujoco.MjData(self.direct_model)
+        self.idx = RigIndex.of(self.rig_model)
+        # Views into MjData, looked up once: the tick loop is Python and runs 10^3 times per s.
+        self._ctrl, self._qpos, self._sensordata = self.rig.ctrl, self.rig.qpos, self.rig.sensordata
+        self.cyl = cylinder_vector(case)
+        g = case.sim.gravity
+        self.load = MassSpringDamper(case.load.m, case.load.k, case.load.c, g, self.dt)
+        self.controller = PositionController(case.controller, self.cyl, self.dt)
+        s = case.sensors
+        rng = np.random.default_rng(s.seed)
+        n = self.n_ticks + 1
+        tare = case.cylinder.clevis_mass * g if s.tare else 0.0
+        self.load_cell = LoadCell(s.load_cell_noise, s.load_cell_full_scale, tare, s.filter_hz,
+                                  self.dt, rng, n)
+        self.lvdt = Lvdt(s.lvdt_noise, rng, n)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self) -> None:
+        """Rest state at t = 0: piston at mid-stroke held by the oil, FAM unpressurized and taut
+        at L0, emulated and twin loads on the rope."""
+        m, d, i = self.rig_model, self.rig, self.idx
+        mujoco.mj_resetData(m, d)
+        mujoco.mj_resetData(self.direct_model, self.direct)
+        full = self.case.cylinder.model == "full"
+        if full:
+            weight = -self.case.cylinder.moving_mass * self.case.sim.gravity
+            pa, pb = hy.rest_pressures(self.cyl, weight)
+            va, vb = hy.chamber_volumes(0.0, self.cyl)
+            d.act[i.act_adr + hy.PSI_A] = hy.psi_from_pressure(pa, va, va, self.cyl[hy.E])
+            d.act[i.act_adr + hy.PSI_B] = hy.psi_from_pressure(pb, vb, vb, self.cyl[hy.E])
+        self.load.reset()
+        self.controller.reset()
+        self.load_cell.reset()
+        self.tick = 0
+        with callbacks.installed():
+            mujoco.mj_forward(m, d)
+            mujoco.mj_forward(self.direct_model, self.direct)
+        self._u = 0.0
+        self._f_meas = 0.0
+        self.hit_end_stop = False
+
+    def snapshot(self) -> Snapshot:
+        def state(m, d):
+            out = np.empty(mujoco.mj_stateSize(m, _STATE))
+            mujoco.mj_getState(m, d, out, _STATE)
+            return out
+
+        f = self.load_cell.filter
+        return Snapshot(self.tick, state(self.rig_model, self.rig),
+                        state(self.direct_model, self.direct), (self.load.x, self.load.v),
+                        self.controller.integral, (f.z1, f.z2, f._primed) if f else None)
+
+    def restore(self, snap: Snapshot) -> None:
+        mujoco.mj_setState(self.rig_model, self.rig, snap.rig, _STATE)
+        mujoco.mj_setState(self.direct_model, self.direct, snap.direct, _STATE)
+        self.tick = snap.tick
+        self.load.x, self.load.v = snap.load
+        self.controller.integral = snap.integral
+        if snap.filter is not None:
+            f = self.load_cell.filter
+            f.z1, f.z2, f._primed = snap.filter
+        with callbacks.installed():
+            mujoco.mj_forward(self.rig_model, self.rig)
+            mujoco.mj_forward(self.direct_model, self.direct)
+
+    # ------------------------------------------------------------------ readouts
+
+    @property
+    def time(self) -> float:
+        return self.tick * self.dt
+
+    def pressures(self) -> tuple[float, float]:
+        """Chamber pressures (P_A, P_B) now; NaN for the reduced-order cylinder."""
+        return self._pressures(self.rig.qpos[self.idx.qpos], *self._psi())
+
+    def _psi(self) -> tuple[float, float]:
+        a = self.rig.act
+        return float(a[self.idx.act_adr + hy.PSI_A]), float(a[self.idx.act_adr + hy.PSI_B])
+
+    def _pressures(self, x: float, psi_a: float, psi_b: float) -> tuple[float, float]:
+        if self.case.cylinder.model != "full":
+            return float("nan"), float("nan")
+        pa, pb, _, _ = hy.chamber_pressures(float(x), psi_a, psi_b, self.cyl)
+        return pa, pb
+
+    def spool(self) -> float:
+        k = hy.SPOOL if self.case.cylinder.model == "full" else hy.R_SPOOL
+        return float(self.rig.act[self.idx.act_adr + k])
+
+    def sample(self) -> tuple[float, ...]:
+        """One row of :data:`COLUMNS` for the present tick."""
+        pa, pb = self.pressures()
+        return (self.time, float(self.direct.qpos[0]), self._x_ref,
+                float(self.rig.qpos[self.idx.qpos]), self._f_meas, pa, pb, self._u, self.spool())
+
+    # ------------------------------------------------------------------ stepping
+    #
+    # A tick k is measure (state at t_k) then actuate (command held over [t_k, t_k+1)):
+    #   measure: FAM pressure p(t_k) into ctrl, mj_forward -> the load-cell force sensor at t_k;
+    #   actuate: emulated load and position controller -> valve command; mj_fwdActuation to
+    #            redo the spool rate with the new command (no force depends on it), mj_Euler,
+    #            then the remaining substeps.
+    # Reading the sensor after a plain mj_step would see the state one step old (MuJoCo
+    # computes sensors before integrating); that O(h) delay is negative damping against the
+    # stiff FAM and spoils time-step convergence (measured: 0.28 % of the peak between h and
+    # h/2, against 0.03 % when read fresh). This order reads it fresh at no extra forward pass.
+
+    def _measure(self) -> None:
+        i = self.idx
+        self._ctrl[i.fam] = pressure_at(self.case.pressure, self.tick * self.dt)
+        mujoco.mj_forward(self.rig_model, self.rig)
+        self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * self._sensordata[i.force_sensor])
+
+    def _actuate(self) -> None:
+        i, d, m = self.idx, self.rig, self.rig_model
+        x_ref, v_ref, a_ref = self.load.step(self._f_meas)
+        u = self.controller.command(x_ref, v_ref, a_ref, self.lvdt.read(self.tick, self._qpos[i.qpos]))
+        self._ctrl[i.cylinder] = u
+        self._u = u
+        mujoco.mj_fwdActuation(m, d)
+        mujoco.mj_Euler(m, d)
+        if self.substeps > 1:
+            mujoco.mj_step(m, d, self.substeps - 1)
+
+    def _tick_direct(self) -> None:
+        self.direct.ctrl[0] = pressure_at(self.case.pressure, self.tick * self.dt)
+        mujoco.mj_step(self.direct_model, self.direct, self.substeps)
+
+    def step(self) -> tuple[float, ...]:
+        """Advance the rig and the twin one control tick (the viewer's path); return the row
+        of :data:`COLUMNS` measured at the tick's start."""
+        with callbacks.installed():
+            self._measure()
+            row = self.sample()
+            self._actuate()
+            self._tick_direct()
+            self.tick += 1
+            self._check()
+        return row
+
+    def sample(self) -> tuple[float, ...]:
+        """The row of :data:`COLUMNS` at the last measurement."""
+        pa, pb = self.pressures()
+        return (self.time, float(self.direct.qpos[0]), self.load.x,
+                float(self.rig.qpos[self.idx.qpos]), self._f_meas, pa, pb, self._u, self.spool())
+
+    def _check(self) -> None:
+        bad = mujoco.mjtWarning.mjWARN_BADQACC
+        x = self.rig.qpos[self.idx.qpos]
+        if (self.rig.warning[bad].number or self.direct.warning[bad].number
+                or not math.isfinite(x) or not math.isfinite(self.direct.qpos[0])):
+            raise DivergenceError(
+                f"case {self.case.name!r}: the simulation diverged at t = {self.time:.4f} s "
+                f"(try a smaller sim.timestep than {self.case.sim.timestep:g} s)")
+        if abs(x) > 0.5 * self.case.cylinder.stroke - 1e-4:
+            self.hit_end_stop = True
+
+    def run(self) -> Record:
+        """Run the case from rest to its duration; return the recorded arrays.
+
+        The twin does not depend on the rig (its only input is the pressure), so the two are
+        run one after the other and timed apart: ``wall_s`` is the emulation alone.
+        """
+        self.reset()
+        n = self.n_ticks
+        rows = np.empty((n + 1, 7))  # x_ref, x_act, F_cell, psi_A, psi_B, spool, u_cmd
+        x_des = np.empty(n + 1)
+        d, act, q = self.rig, self.rig.act, self.idx.qpos
+        full = self.case.cylinder.model == "full"
+        adr = self.idx.act_adr
+        k_spool = adr + (hy.SPOOL if full else hy.R_SPOOL)
+        k_psi_b = adr + 1 if full else k_spool  # reduced: no chambers, column unused
+        load, measure, actuate = self.load, self._measure, self._actuate
+        with callbacks.installed():
+            t0 = time.perf_counter()
+            for k in range(n + 1):
+                measure()
+                x = d.qpos[q]
+                pre = (load.x, x, self._f_meas, act[adr], act[k_psi_b], act[k_spool])
+                if k < n:
+                    actuate()
+                    self.tick += 1
+                    if not math.isfinite(x) or k % 100 == 0:
+                        self._check()
+                rows[k, :6] = pre
+                rows[k, 6] = self._u
+            self._check()
+            wall = time.perf_counter() - t0
+            self.tick = 0
+            t0 = time.perf_counter()
+            x_des[0] = self.direct.qpos[0]
+            for k in range(1, n + 1):
+                self._tick_direct()
+                self.tick += 1
+                x_des[k] = self.direct.qpos[0]
+            self._check()
+            wall_direct = time.perf_counter() - t0
+        pressures = np.array([self._pressures(x, pa, pb) for x, pa, pb in rows[:, [1, 3, 4]]])
+        data = np.column_stack([np.arange(n + 1) * self.dt, x_des, rows[:, 0], rows[:, 1],
+                                rows[:, 2], pressures, rows[:, 6], rows[:, 5]])
+        return Record(data, self.hit_end_stop, wall, wall_direct)
