@@ -45,12 +45,12 @@ def response_metrics(t: np.ndarray, x: np.ndarray) -> dict[str, float | None]:
     k_peak = int(np.argmax(x))
     x_peak = float(x[k_peak])
     scale = abs(x_ss) if x_ss else float(np.max(np.abs(x))) or 1.0
-    overshoot = max(0.0, 100.0 * (x_peak - x_ss) / scale)
+    # What rises above this floor (noise of the final segment, or 1e-4 of x_ss) is ringing.
+    floor = max(5.0 * float(np.std(_tail(x))), 1e-4 * scale)
+    overshoot = 100.0 * (x_peak - x_ss) / scale if x_peak - x_ss > floor else 0.0
     outside = np.flatnonzero(np.abs(x - x_ss) > 0.02 * scale)
     t_settle = float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
-    # Extrema of the ringing about x_ss, above the noise of the final segment.
-    noise = float(np.std(_tail(x)))
-    ext = _extrema(t, x - x_ss, max(5.0 * noise, 1e-4 * scale))
+    ext = _extrema(t, x - x_ss, floor)
     wd = None
     if len(ext) >= 2:
         half_periods = np.diff([e[0] for e in ext])

@@ -170,7 +170,7 @@ def _compiled():
             span = hi - lo
             lo -= span
             hi += span
-            for _ in range(60):
+            for _ in range(40):  # brackets 3x the stall span: resolves F to ~1e-7 of it
                 mid = 0.5 * (lo + hi)
                 if mid - p[i_kv] * (valve_velocity(u, mid, p) - v) > 0.0:
                     hi = mid

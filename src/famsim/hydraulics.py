@@ -190,3 +190,15 @@ def rest_pressures(prm: np.ndarray, load_force: float) -> tuple[float, float]:
     if not prm[P_T] <= pa <= prm[P_R]:
         raise ValueError(f"no rest pressure in [P_T, P_R] holds a load of {load_force:.1f} N")
     return pa, pb
+
+
+def oil_column_omega(prm: np.ndarray, moving_mass: float) -> float:
+    """Highest natural frequency of the piston on its oil columns over the stroke (rad/s).
+
+    k_oil(x) = E (A_A^2 / V_A(x) + A_B^2 / V_B(x)) is largest at an end of the stroke, where
+    one chamber is down to its dead volume. Semi-implicit Euler needs h * omega < 2.
+    """
+    ends = (-prm[X0], prm[L_S] - prm[X0])
+    k = max(prm[E] * (prm[A_A] ** 2 / va + prm[A_B] ** 2 / vb)
+            for va, vb in (chamber_volumes(x, prm) for x in ends))
+    return math.sqrt(k / moving_mass)

@@ -274,8 +274,8 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def _check_case(case: CaseConfig, source: str, key: str) -> None:
-    """Relations between fields that one field's range cannot express."""
+def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case") -> None:
+    """Relations between fields that one field's range cannot express (SceneError if broken)."""
     cyl, fr = case.cylinder, case.friction
     if cyl.rod >= cyl.bore:
         raise SceneError(source, f"{key}.cylinder.rod", f"{cyl.rod:g} must be < bore ({cyl.bore:g})")
@@ -293,8 +293,25 @@ def _check_case(case: CaseConfig, source: str, key: str) -> None:
         raise SceneError(source, f"{key}.sim.timestep",
                          f"{case.sim.timestep:g} s must divide the control period "
                          f"1/{case.controller.rate_hz:g} s into whole steps")
+    h_max = _stable_step(case)
+    if case.sim.timestep >= h_max:
+        raise SceneError(source, f"{key}.sim.timestep",
+                         f"{case.sim.timestep:g} s is past the stability limit of this cylinder "
+                         f"model; allowed: < {h_max:.3g} s")
     if case.n_ticks < 2:
         raise SceneError(source, f"{key}.sim.duration", "shorter than two control ticks")
+
+
+def _stable_step(case: CaseConfig) -> float:
+    """Largest stable physics step: h * omega < 2 for the stiffest mode of the rig, the oil
+    column at an end of the stroke (full model) or the velocity constraint (reduced model)."""
+    from famsim import hydraulics as hy  # numba-compiled physics, imported only when checking
+    from famsim.rig import cylinder_vector
+
+    cyl = case.cylinder
+    if cyl.model == "full":
+        return 2.0 / hy.oil_column_omega(cylinder_vector(case), cyl.moving_mass)
+    return 2.0 * cyl.moving_mass / cyl.reduced_kv
 
 
 def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene") -> Scene:
@@ -332,7 +349,7 @@ def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene")
         if not case.name.replace("_", "").replace("-", "").isalnum():
             raise SceneError(source, f"{key}.name", f"{case.name!r}: use letters, digits, _ and -")
         seen.add(case.name)
-        _check_case(case, source, key)
+        validate_case(case, source, key)
         cases.append(case)
     return Scene(name=name, cases=tuple(cases), description=description, source=source)
 

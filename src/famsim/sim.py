@@ -24,7 +24,7 @@ from famsim.control import PositionController
 from famsim.inputs import pressure_at
 from famsim.loads import MassSpringDamper
 from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector
-from famsim.scene import CaseConfig
+from famsim.scene import CaseConfig, validate_case
 from famsim.sensors import LoadCell, Lvdt
 
 COLUMNS = ("t", "x_des", "x_ref", "x_act", "F_cell", "P_A", "P_B", "u_cmd", "spool")
@@ -65,6 +65,7 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 class Simulation:
     def __init__(self, case: CaseConfig) -> None:
+        validate_case(case, key=case.name)
         self.case = case
         self.dt = 1.0 / case.controller.rate_hz
         self.substeps = case.substeps
@@ -209,6 +210,7 @@ class Simulation:
             self._measure()
             row = self.sample()
             self._actuate()
+            row = row[:7] + (self._u,) + row[8:]  # the command chosen for this tick
             self._tick_direct()
             self.tick += 1
             self._check()
@@ -228,8 +230,14 @@ class Simulation:
             raise DivergenceError(
                 f"case {self.case.name!r}: the simulation diverged at t = {self.time:.4f} s "
                 f"(try a smaller sim.timestep than {self.case.sim.timestep:g} s)")
-        if abs(x) > 0.5 * self.case.cylinder.stroke - 1e-4:
+        half = 0.5 * self.case.cylinder.stroke
+        if abs(x) > half - 1e-4:
             self.hit_end_stop = True
+        if abs(self.load.x) > half:
+            raise DivergenceError(
+                f"case {self.case.name!r}: at t = {self.time:.3f} s the emulated load is at "
+                f"x_ref = {1e3 * self.load.x:.1f} mm, beyond the +-{1e3 * half:.1f} mm stroke "
+                f"(the emulation is unstable: more damping, pi_ff or a faster loop)")
 
     def run(self) -> Record:
         """Run the case from rest to its duration; return the recorded arrays.

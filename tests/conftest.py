@@ -1,0 +1,23 @@
+"""Shared helpers: short cases of the paper's configuration."""
+
+from __future__ import annotations
+
+import pytest
+
+from famsim.scene import CaseConfig, load_scene
+from famsim.paths import scene_path
+
+
+def case(m=5.0, k=125.0, zeta=1.0, ctrl="pi", duration=1.0, **sections) -> CaseConfig:
+    """A Table 1 case (default m = 5, zeta = 1: the hardest to emulate) of a given duration."""
+    from famsim.scene import ControllerConfig, LoadConfig, SimConfig, with_overrides
+
+    base = CaseConfig(name="t", load=LoadConfig(m=m, k=k, zeta=zeta),
+                      controller=ControllerConfig(type=ctrl),
+                      sim=SimConfig(duration=duration))
+    return with_overrides(base, **sections) if sections else base
+
+
+@pytest.fixture(scope="session")
+def table1():
+    return load_scene(scene_path("paper_table1.yaml"))

@@ -1,0 +1,72 @@
+"""The command line end to end, on short cases."""
+
+import csv
+import json
+import subprocess
+import sys
+import textwrap
+
+SHORT = textwrap.dedent("""
+    name: short
+    defaults:
+      sim: {duration: 0.4}
+    cases:
+      - {name: m5_z2, load: {m: 5.0, k: 125.0, zeta: 2.0}}
+""")
+
+
+def famsim(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "famsim", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_run_end_to_end_writes_summary_csv_and_figures(tmp_path):
+    scene = tmp_path / "short.yaml"
+    scene.write_text(SHORT)
+    out = tmp_path / "out"
+    r = famsim("run", scene, "--out", out, "--controller", "pi_ff")
+    assert r.returncode == 0, r.stderr
+    assert "m5_z2" in r.stdout and "NRMSE" in r.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["m5_z2.csv", "m5_z2.png", "overview.png", "summary.json"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene"] == "short"
+    (entry,) = summary["cases"]
+    assert entry["name"] == "m5_z2" and entry["controller"]["type"] == "pi_ff"
+    assert {"m", "k", "zeta", "c"} <= set(entry["load"])
+    metrics = {"x_ss", "x_peak", "overshoot_pct", "t_peak", "t_settle_2pct", "wd_rad_s", "zeta_app", "wn_app"}
+    assert metrics <= set(entry["desired"]) and metrics <= set(entry["actual"])
+    assert set(entry["emulation"]) == {"nrmse", "delay_ms", "max_abs_err_m"}
+    assert entry["sim_time_s"] == 0.4 and entry["wall_s"] > 0
+    assert entry["emulation"]["nrmse"] < 0.015
+    with open(out / "m5_z2.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["t", "x_des", "x_ref", "x_act", "F_cell", "P_A", "P_B", "u_cmd", "spool"]
+    assert len(rows) == 1 + 401  # 1 kHz, both ends
+
+
+def test_bad_scene_exits_2_with_one_line_and_writes_nothing(tmp_path):
+    scene = tmp_path / "bad.yaml"
+    scene.write_text("cases: [{name: a, load: {m: -5.0}}]\n")
+    r = famsim("run", scene, "--out", tmp_path / "out")
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0
+    assert f"{scene}: cases[0].load.m: -5.0 is out of range; allowed: > 0" in r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_case_and_missing_scene_exit_2(tmp_path):
+    r = famsim("run", "--case", "nope", "--out", tmp_path / "o")
+    assert r.returncode == 2 and "no case named 'nope'" in r.stderr
+    r = famsim("run", tmp_path / "missing.yaml")
+    assert r.returncode == 2 and "no such scene file" in r.stderr
+
+
+def test_a_failing_case_leaves_no_output_folder(tmp_path):
+    scene = tmp_path / "unstable.yaml"
+    scene.write_text(SHORT.replace("{name: m5_z2, load: {m: 5.0, k: 125.0, zeta: 2.0}}",
+                                   "{name: ok, load: {m: 5.0}}\n  - {name: light, load: {m: 0.5, zeta: 0.1}}")
+                     .replace("duration: 0.4", "duration: 1.0"))
+    r = famsim("run", scene, "--out", tmp_path / "out")
+    assert r.returncode == 1
+    assert "the emulation is unstable" in r.stderr and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == [scene]
