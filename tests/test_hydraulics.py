@@ -133,3 +133,13 @@ def test_reduced_model_velocity_is_consistent_with_valve_flows():
         qa, qb = hy.valve_flows(u, pa, pb, PRM)
         assert qa == pytest.approx(a_a * v, rel=2e-3)
         assert qb == pytest.approx(-a_b * v, rel=2e-3)
+
+
+@pytest.mark.parametrize("u, v", [(4.0, 0.02), (4.0, -0.05), (-6.0, -0.03), (-6.0, 0.2), (0.0, 0.01), (10.0, 1.5)])
+def test_reduced_force_solves_the_velocity_constraint(u, v):
+    """F = kv (v_valve(u, F) - v) holds, with the exact signed root, in every quadrant."""
+    f = hy.reduced_force(u, v, PRM)
+    a_a, a_b = PRM[hy.A_A], PRM[hy.A_B]
+    drive = a_a * PS - a_b * PT - f if u >= 0 else f - a_a * PT + a_b * PS
+    v_valve = CV * u * math.copysign(math.sqrt(abs(drive)), drive) / math.sqrt(a_a**3 + a_b**3)
+    assert f == pytest.approx(PRM[hy.KV] * (v_valve - v), rel=1e-9, abs=1e-6)

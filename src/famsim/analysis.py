@@ -93,6 +93,7 @@ def delay_s(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray, max_lag_s: floa
 
 
 def emulation_metrics(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray) -> dict[str, float]:
+    """Emulation error of the piston x_act against the desired (direct-coupled) x_des."""
     err = x_act - x_des
     peak = float(np.max(np.abs(x_des))) or 1.0
     return {"nrmse": float(np.sqrt(np.mean(err**2)) / peak),

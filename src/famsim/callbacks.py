@@ -113,10 +113,9 @@ def _compiled():
     nuser = NUSER
     i_psi_a, i_psi_b, i_u, i_w = hy.PSI_A, hy.PSI_B, hy.SPOOL, hy.SPOOL_RATE
     i_ru, i_rw = hy.R_SPOOL, hy.R_SPOOL_RATE
-    i_kv = hy.KV
     psi_rates, spool_acceleration = hy.psi_rates, hy.spool_acceleration
     chamber_pressures, hydraulic_force = hy.chamber_pressures, hy.hydraulic_force
-    stribeck_relief, valve_velocity, stall_forces = hy.stribeck_relief, hy.valve_velocity, hy.stall_forces
+    stribeck_relief, reduced_force = hy.stribeck_relief, hy.reduced_force
     spool_opening = hy.spool_opening
     fam_force, i_l0 = fam.fam_force, fam.L0
 
@@ -163,20 +162,7 @@ def _compiled():
             pa, pb, _, _ = chamber_pressures(length, act[i_psi_a], act[i_psi_b], p)
             return hydraulic_force(pa, pb, p) + stribeck_relief(v, p)
         if kind == 3.0:
-            # Incompressible oil: the force F that makes the valve pass exactly the flow the
-            # piston speed needs, F = kv (v_valve(u, F) - v); g(F) is increasing, so bisect.
-            u = spool_opening(act[i_ru], p)
-            lo, hi = stall_forces(p)
-            span = hi - lo
-            lo -= span
-            hi += span
-            for _ in range(40):  # brackets 3x the stall span: resolves F to ~1e-7 of it
-                mid = 0.5 * (lo + hi)
-                if mid - p[i_kv] * (valve_velocity(u, mid, p) - v) > 0.0:
-                    hi = mid
-                else:
-                    lo = mid
-            return 0.5 * (lo + hi) + stribeck_relief(v, p)
+            return reduced_force(spool_opening(act[i_ru], p), v, p) + stribeck_relief(v, p)
         return 0.0
 
     return act_dyn, act_bias

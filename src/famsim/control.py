@@ -36,6 +36,10 @@ class PositionController:
         if self.feedforward:
             v_ff = v_ref + self.lead * a_ref
             u += v_ff / (self.gain_up if v_ff >= 0.0 else self.gain_down)
-        if abs(u) < self.u_max or (u > 0.0) != (e > 0.0):
+        u_max = self.u_max
+        if -u_max < u < u_max:
             self.integral += e * self.dt
-        return min(max(u, -self.u_max), self.u_max)
+            return u
+        if (u > 0.0) != (e > 0.0):  # saturated: integrate only what unwinds it
+            self.integral += e * self.dt
+        return u_max if u > 0.0 else -u_max

@@ -156,12 +156,6 @@ def psi_rates(x: float, v: float, psi_a: float, psi_b: float, u: float, prm) -> 
 
 
 @njit(cache=True)
-def stall_forces(prm) -> tuple[float, float]:
-    """(F_min, F_max): the cylinder force range at zero flow, from P_T and P_S on either side."""
-    return prm[A_A] * prm[P_T] - prm[A_B] * prm[P_S], prm[A_A] * prm[P_S] - prm[A_B] * prm[P_T]
-
-
-@njit(cache=True)
 def valve_velocity(u: float, force: float, prm) -> float:
     """Reduced-order model: piston speed with incompressible oil at cylinder force ``force``.
 
@@ -177,6 +171,35 @@ def valve_velocity(u: float, force: float, prm) -> float:
     else:
         drive = force - aa * prm[P_T] + ab * prm[P_S]
     return prm[C_V] * u * ssqrt(drive, lam) / math.sqrt(den)
+
+
+@njit(cache=True)
+def _signed_quadratic_root(b: float, r: float) -> float:
+    """The root s of s |s| + b s = r (b >= 0); the left side is odd and increasing in s."""
+    if r >= 0.0:
+        return 0.5 * (-b + math.sqrt(b * b + 4.0 * r))
+    return 0.5 * (b - math.sqrt(b * b - 4.0 * r))
+
+
+@njit(cache=True)
+def reduced_force(u: float, v: float, prm) -> float:
+    """Reduced-order cylinder force (N): incompressible oil, load pressure algebraic.
+
+    The piston speed is held to the valve's incompressible flow by a stiff velocity constraint,
+    F = kv (v_valve(u, F) - v), with v_valve of :func:`valve_velocity` (exact signed root here).
+    With s the signed root of the drive, F = D - s|s| (u >= 0, D = A_A P_S - A_B P_T) or
+    F = D' + s|s| (u < 0, D' = A_A P_T - A_B P_S), and s solves s|s| + kv |alpha| s = r in
+    closed form (alpha = c_v u / sqrt(A_A^3 + A_B^3)). u = 0 locks the piston: F = -kv v.
+    """
+    aa, ab, kv = prm[A_A], prm[A_B], prm[KV]
+    alpha = prm[C_V] * u / math.sqrt(aa**3 + ab**3)
+    if u >= 0.0:
+        d = aa * prm[P_S] - ab * prm[P_T]
+        s = _signed_quadratic_root(kv * alpha, d + kv * v)
+        return d - s * abs(s)
+    d = aa * prm[P_T] - ab * prm[P_S]
+    s = _signed_quadratic_root(-kv * alpha, -(d + kv * v))
+    return d + s * abs(s)
 
 
 def rest_pressures(prm: np.ndarray, load_force: float) -> tuple[float, float]:

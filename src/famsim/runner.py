@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from famsim.analysis import emulation_metrics, linearized, response_metrics
+from famsim.analysis import delay_s, emulation_metrics, linearized, response_metrics
 from famsim.plots import case_figure, overview_figure
 from famsim.scene import CaseConfig, Scene
 from famsim.sim import COLUMNS, Record, Simulation
@@ -37,6 +37,8 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
         "desired": desired,
         "actual": response_metrics(t, rec["x_act"]),
         "emulation": emulation_metrics(t, rec["x_act"], rec["x_des"]),
+        # How far the piston lags the emulated load it is told to follow (position loop alone).
+        "tracking_delay_ms": 1e3 * delay_s(t, rec["x_act"], rec["x_ref"]),
         "hit_end_stop": rec.hit_end_stop,
         "sim_time_s": float(t[-1]),
         "wall_s": rec.wall_s,

@@ -59,8 +59,13 @@ class LoadCell:
 
     def read(self, tick: int, force: float) -> float:
         f = force + self.noise[tick]
-        f = min(max(f, -self.full_scale), self.full_scale) + self.tare
-        return self.filter(f) if self.filter else f
+        fs = self.full_scale
+        if f > fs:
+            f = fs
+        elif f < -fs:
+            f = -fs
+        f += self.tare
+        return self.filter(f) if self.filter is not None else f
 
 
 class Lvdt:

@@ -88,6 +88,8 @@ class Simulation:
         self.load_cell = LoadCell(s.load_cell_noise, s.load_cell_full_scale, tare, s.filter_hz,
                                   self.dt, rng, n)
         self.lvdt = Lvdt(s.lvdt_noise, rng, n)
+        # The pressure input at every tick, as Python floats (the tick loop reads one a tick).
+        self.pressure = [pressure_at(case.pressure, k * self.dt) for k in range(n)]
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -184,7 +186,7 @@ class Simulation:
 
     def _measure(self) -> None:
         i = self.idx
-        self._ctrl[i.fam] = pressure_at(self.case.pressure, self.tick * self.dt)
+        self._ctrl[i.fam] = self.pressure[self.tick]
         mujoco.mj_forward(self.rig_model, self.rig)
         self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * self._sensordata[i.force_sensor])
 
@@ -200,7 +202,7 @@ class Simulation:
             mujoco.mj_step(m, d, self.substeps - 1)
 
     def _tick_direct(self) -> None:
-        self.direct.ctrl[0] = pressure_at(self.case.pressure, self.tick * self.dt)
+        self.direct.ctrl[0] = self.pressure[self.tick]
         mujoco.mj_step(self.direct_model, self.direct, self.substeps)
 
     def step(self) -> tuple[float, ...]:
@@ -260,14 +262,15 @@ class Simulation:
             for k in range(n + 1):
                 measure()
                 x = d.qpos[q]
-                pre = (load.x, x, self._f_meas, act[adr], act[k_psi_b], act[k_spool])
+                row = rows[k]
+                row[0], row[1], row[2] = load.x, x, self._f_meas
+                row[3], row[4], row[5] = act[adr], act[k_psi_b], act[k_spool]
                 if k < n:
                     actuate()
                     self.tick += 1
-                    if not math.isfinite(x) or k % 100 == 0:
+                    if not k % 100:
                         self._check()
-                rows[k, :6] = pre
-                rows[k, 6] = self._u
+                row[6] = self._u
             self._check()
             wall = time.perf_counter() - t0
             self.tick = 0
