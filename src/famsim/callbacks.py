@@ -79,25 +79,23 @@ def _offsets() -> dict[str, int]:
     return out
 
 
-@intrinsic
-def _f64_at(typingctx, addr):
-    sig = types.CPointer(types.float64)(types.uint64)
+def _pointer_at(dtype):
+    """A numba intrinsic turning an integer address into a typed pointer (LLVM inttoptr)."""
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    @intrinsic
+    def at(typingctx, addr):
+        sig = types.CPointer(dtype)(types.uint64)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(dtype)))
+
+        return sig, codegen
+
+    return at
 
 
-@intrinsic
-def _i32_at(typingctx, addr):
-    sig = types.CPointer(types.int32)(types.uint64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
-
-    return sig, codegen
-
+_f64_at = _pointer_at(types.float64)
+_i32_at = _pointer_at(types.int32)
 
 _SIG = types.float64(types.CPointer(types.uint64), types.CPointer(types.uint64), types.int32)
 
