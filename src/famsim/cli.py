@@ -1,8 +1,13 @@
-"""Command line: ``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff]``."""
+"""Command line.
+
+``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff]``
+``famsim sweep SCENE --set KEY=VALUES [--set ...] [--case NAME] [--workers N] [--out DIR]``
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -51,6 +56,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from famsim.sweep import expand, parse_sets, run_sweep
+
+    scene = load_scene(args.scene)
+    if args.case:
+        scene = dataclasses.replace(scene, cases=(scene.case(args.case),))
+    grid = {**scene.sweep, **parse_sets(args.set or [])}
+    if not grid:
+        raise SceneError(str(args.scene), "sweep", "nothing to sweep: give --set KEY=VALUES or a sweep: section")
+    out = Path(args.out) if args.out else Path("runs") / f"{scene.name}_sweep"
+    runs = expand(scene, grid)
+    print(f"famsim: sweep {scene.name}: {len(runs)} runs over {', '.join(grid)} -> {out}/")
+    t0 = time.perf_counter()
+    done, rows = run_sweep(runs, out, workers=args.workers, label=scene.name)
+    print(f"{done} run{'s' * (done != 1)} done now, {rows - done} reused; "
+          f"{out}/results.csv has {rows} rows ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="famsim", description="FAM load-emulator testbed")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -60,6 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--case", help="run only this case")
     run.add_argument("--controller", choices=("pi", "pi_ff"), help="override every case's controller")
     run.set_defaults(func=cmd_run)
+    sweep = sub.add_parser("sweep", help="run the cartesian product of values over scene keys")
+    sweep.add_argument("scene", help="scene YAML (its cases are each swept)")
+    sweep.add_argument("--set", action="append", metavar="KEY=VALUES",
+                       help="dotted key and values: a,b,c or start:stop:n (repeatable)")
+    sweep.add_argument("--case", help="sweep only this case of the scene")
+    sweep.add_argument("--workers", type=int, help="processes (default: all cores)")
+    sweep.add_argument("--out", help="output folder (default: runs/<scene name>_sweep/)")
+    sweep.set_defaults(func=cmd_sweep)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
@@ -74,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"famsim: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("famsim: interrupted; no output written", file=sys.stderr)
+        print("famsim: interrupted (a run writes nothing; a sweep keeps its finished runs)",
+              file=sys.stderr)
         return 130
 
 

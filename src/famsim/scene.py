@@ -189,6 +189,7 @@ class Scene:
     cases: tuple[CaseConfig, ...]
     description: str = ""
     source: str = "<scene>"
+    sweep: dict[str, list] = field(default_factory=dict)  # dotted key -> values (famsim sweep)
 
     def case(self, name: str) -> CaseConfig:
         for c in self.cases:
@@ -318,7 +319,7 @@ def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene")
     """Validate a scene mapping (as loaded from YAML) into a :class:`Scene`."""
     if not isinstance(data, dict):
         raise SceneError(source, "", "a scene file must be a mapping with a 'cases' list")
-    allowed = ("name", "description", "defaults", "cases")
+    allowed = ("name", "description", "defaults", "cases", "sweep")
     for k in data:
         if k not in allowed:
             raise SceneError(source, str(k), "unknown key; allowed: " + ", ".join(allowed))
@@ -351,7 +352,22 @@ def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene")
         seen.add(case.name)
         validate_case(case, source, key)
         cases.append(case)
-    return Scene(name=name, cases=tuple(cases), description=description, source=source)
+    sweep = data.get("sweep") or {}
+    if not isinstance(sweep, dict):
+        raise SceneError(source, "sweep", "expected a mapping of dotted keys to value lists")
+    grid = {}
+    for k, v in sweep.items():
+        if isinstance(v, str):
+            from famsim.sweep import parse_values
+
+            try:
+                v = parse_values(v)
+            except ValueError as exc:
+                raise SceneError(source, f"sweep.{k}", str(exc)) from None
+        if not isinstance(v, list) or not v:
+            raise SceneError(source, f"sweep.{k}", "expected a non-empty list or 'start:stop:n'")
+        grid[str(k)] = v
+    return Scene(name=name, cases=tuple(cases), description=description, source=source, sweep=grid)
 
 
 def load_scene(path: str | Path) -> Scene:

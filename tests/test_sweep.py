@@ -1,0 +1,63 @@
+"""Sweeps: value syntax, cartesian product with validation, resume, worker-count independence."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from famsim.scene import SceneError, parse_scene
+from famsim.sweep import expand, parse_sets, parse_values, run_sweep
+
+SCENE = parse_scene({"name": "tiny", "defaults": {"sim": {"duration": 0.2}},
+                     "cases": [{"name": "a", "load": {"m": 5.0}}, {"name": "b", "load": {"m": 7.0, "k": 175.0}}]},
+                    "tiny.yaml")
+
+
+def test_value_syntax():
+    assert parse_values("1,2.5,pi_ff,null") == [1, 2.5, "pi_ff", None]
+    assert parse_values("1000:2000:3") == [1000.0, 1500.0, 2000.0]
+    with pytest.raises(ValueError):
+        parse_values("1:2:x")
+
+
+def test_expand_is_the_validated_cartesian_product():
+    runs = expand(SCENE, parse_sets(["controller.kp=4000,6000", "load.zeta=1:2:3"]))
+    assert len(runs) == 2 * 2 * 3
+    assert {(c.name, c.controller.kp, c.load.zeta) for c, _ in runs} == {
+        (n, kp, z) for n in "ab" for kp in (4000.0, 6000.0) for z in (1.0, 1.5, 2.0)}
+    with pytest.raises(SceneError, match=r"--set: load.mass: unknown key; allowed: m, k, zeta"):
+        expand(SCENE, parse_sets(["load.mass=1"]))
+    with pytest.raises(SceneError, match=r"load.m: -1.0 is out of range"):
+        expand(SCENE, parse_sets(["load.m=-1,2"]))
+    with pytest.raises(SceneError, match="expected KEY=VALUES"):
+        parse_sets(["controller.kp"])
+
+
+def test_sweep_writes_results_resumes_and_ignores_worker_count(tmp_path):
+    runs = expand(SCENE, parse_sets(["controller.type=pi,pi_ff"]))
+    done, rows = run_sweep(runs, tmp_path / "w2", workers=2, progress=False)
+    assert (done, rows) == (4, 4)
+    with open(tmp_path / "w2" / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [r["case"] for r in table] == ["a", "a", "b", "b"]
+    assert {"controller.type", "emulation.nrmse", "desired.x_ss", "actual.overshoot_pct"} <= set(table[0])
+    assert float(table[1]["emulation.nrmse"]) < float(table[0]["emulation.nrmse"])  # pi_ff beats pi
+    assert run_sweep(runs, tmp_path / "w2", workers=2, progress=False) == (0, 4)  # nothing redone
+    run_sweep(runs, tmp_path / "w1", workers=1, progress=False)
+    for path in (tmp_path / "w2" / "runs").iterdir():
+        a, b = json.loads(path.read_text()), json.loads((tmp_path / "w1" / "runs" / path.name).read_text())
+        for entry in (a, b):
+            entry.pop("wall_s"), entry.pop("wall_desired_s")
+        assert a == b  # bit-identical results whatever the worker count
+
+
+def test_cli_sweep_errors_exit_2(tmp_path):
+    scene = tmp_path / "s.yaml"
+    scene.write_text("cases: [{name: a}]\n")
+    r = subprocess.run([sys.executable, "-m", "famsim", "sweep", str(scene), "--set", "load.m=0"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.startswith("famsim: error: --set: load.m: 0") and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "famsim", "sweep", str(scene)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "nothing to sweep" in r.stderr
