@@ -13,7 +13,10 @@
     python -m mujoco.viewer --mjcf=mjcf/dynamometer.xml
 -->
 <mujoco model="famsim dynamometer">
-  <compiler angle="radian" meshdir="../assets" autolimits="true"/>
+  <!-- fusestatic: frame, crosshead and load cell have no joint of their own; fused into their
+       parents they cost nothing per step (~20 % of mj_step here). The clevis stays a body: the
+       load-cell force sensor measures the force between it and its parent. -->
+  <compiler angle="radian" meshdir="../assets" autolimits="true" fusestatic="true"/>
   <!-- Euler with contacts off: every geom is visual; the oil column is integrated stably because
        the chamber pressures are carried as psi = P/E + ln(V/V_mid) (famsim.hydraulics). -->
   <option timestep="1e-4" integrator="Euler">

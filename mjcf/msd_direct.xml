@@ -5,7 +5,7 @@
   from the scene; the response of this model is the "desired" response of every emulation.
 -->
 <mujoco model="famsim direct-coupled mass-spring-damper">
-  <compiler angle="radian" autolimits="true"/>
+  <compiler angle="radian" autolimits="true" fusestatic="true"/>
   <option timestep="1e-4" integrator="Euler">
     <flag contact="disable" autoreset="disable"/>
   </option>

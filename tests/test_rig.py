@@ -19,8 +19,11 @@ P = 206840.0
 
 def test_shipped_mjcf_loads_on_its_own_with_named_parts():
     m = mujoco.MjModel.from_xml_path(str(mjcf_path("dynamometer.xml")))
-    for body in ("frame", "crosshead", "piston", "load_cell", "clevis"):
+    for body in ("piston", "clevis"):  # frame, crosshead and load cell are fused (fusestatic)
         assert m.body(body).id > 0
+    for geom in ("base_plate", "upright_left", "barrel", "crosshead", "rod", "load_cell", "clevis"):
+        m.geom(geom)
+    assert m.site("load_cell").bodyid == m.body("clevis").id  # the cell measures clevis <-> rod
     for site in ("fam_anchor", "fam_clevis", "load_cell", "lvdt"):
         m.site(site)
     assert m.sensor("load_cell").type == mujoco.mjtSensor.mjSENS_FORCE
