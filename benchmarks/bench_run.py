@@ -79,7 +79,7 @@ def main() -> None:
             emu = min(r.wall_s for r in recs)
             twin = min(r.wall_desired_s for r in recs)
             both = min(r.wall_s + r.wall_desired_s for r in recs)
-            bare = best_rtf(lambda: bare_rig(sim), 3.0)
+            bare = best_rtf(lambda s=sim: bare_rig(s), 3.0)
             print(f"{model + ' ' + ctl:<8} {h:>8.1e} {100 * change:>12.3f}% {3.0 / emu:>14.1f} "
                   f"{bare:>17.1f} {3.0 / twin:>9.1f} {3.0 / both:>19.1f}")
     with tempfile.TemporaryDirectory() as tmp:

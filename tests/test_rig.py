@@ -11,7 +11,6 @@ from famsim import callbacks, fam
 from famsim.analysis import response_metrics
 from famsim.paths import mjcf_path
 from famsim.rig import RigIndex, build_direct, build_rig, fam_vector
-from famsim.scene import FamConfig
 from famsim.sim import Simulation
 
 P = 206840.0

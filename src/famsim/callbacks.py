@@ -35,6 +35,7 @@ KIND_CYLINDER = 2.0
 KIND_CYLINDER_REDUCED = 3.0
 NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS)
 
+# Activation states of the cylinder actuator: (psi_A, psi_B, spool, spool rate) or (spool, rate).
 ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2}
 
 _PROBE_XML = f"""

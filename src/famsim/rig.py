@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from famsim import fam, hydraulics as hy
-from famsim.callbacks import (KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, NUSER,
+from famsim.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, NUSER,
                               actuator_user)
 from famsim.paths import mjcf_path
 from famsim.scene import CaseConfig
@@ -85,10 +85,9 @@ def build_rig(case: CaseConfig) -> mujoco.MjModel:
     joint.damping = [fr.viscous, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
     joint.frictionloss = fr.static  # Stribeck relief in the callback brings it down to F_C
     act = spec.actuator("cylinder")
-    full = cyl.model == "full"
-    act.actdim = 4 if full else 2
-    act.userdata = actuator_user(KIND_CYLINDER if full else KIND_CYLINDER_REDUCED,
-                                 cylinder_vector(case))
+    kind = KIND_CYLINDER if cyl.model == "full" else KIND_CYLINDER_REDUCED
+    act.actdim = ACTDIM[kind]
+    act.userdata = actuator_user(kind, cylinder_vector(case))
     act.ctrlrange = [-case.valve.u_max, case.valve.u_max]
     return spec.compile()
 

@@ -46,13 +46,13 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
     }
 
 
-def _json_safe(obj):
+def json_safe(obj):
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
+        return [json_safe(v) for v in obj]
     return obj
 
 
@@ -83,7 +83,7 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
                 on_case(entry)
         if figures:
             overview_figure(items, scene.name, tmp / "overview.png")
-        summary = _json_safe({"scene": scene.name, "source": scene.source, "cases": entries})
+        summary = json_safe({"scene": scene.name, "source": scene.source, "cases": entries})
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         _replace_dir(tmp, out)
     except BaseException:

@@ -166,12 +166,6 @@ class Simulation:
         k = hy.SPOOL if self.case.cylinder.model == "full" else hy.R_SPOOL
         return float(self.rig.act[self.idx.act_adr + k])
 
-    def sample(self) -> tuple[float, ...]:
-        """One row of :data:`COLUMNS` for the present tick."""
-        pa, pb = self.pressures()
-        return (self.time, float(self.direct.qpos[0]), self._x_ref,
-                float(self.rig.qpos[self.idx.qpos]), self._f_meas, pa, pb, self._u, self.spool())
-
     # ------------------------------------------------------------------ stepping
     #
     # A tick k is measure (state at t_k) then actuate (command held over [t_k, t_k+1)):

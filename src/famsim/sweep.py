@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from famsim.runner import _json_safe, case_summary
+from famsim.runner import json_safe, case_summary
 from famsim.scene import CaseConfig, Scene, SceneError, build
 from famsim.sim import Simulation
 
@@ -111,7 +111,7 @@ def run_id(case: CaseConfig) -> str:
 
 def run_one(case: CaseConfig) -> dict:
     """Simulate one case and return its summary (the worker function)."""
-    return _json_safe(case_summary(case, Simulation(case).run()))
+    return json_safe(case_summary(case, Simulation(case).run()))
 
 
 def _flatten(entry: dict) -> dict:
