@@ -2,6 +2,7 @@
 
 ``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff]``
 ``famsim sweep SCENE --set KEY=VALUES [--set ...] [--case NAME] [--workers N] [--out DIR]``
+``famsim view [SCENE] [--case NAME] [--host 127.0.0.1] [--port 8080] [--replay FILE]``
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import time
 from pathlib import Path
 
 from famsim.paths import scene_path
-from famsim.scene import SceneError, load_scene, with_overrides
+from famsim.scene import Scene, SceneError, load_scene, with_overrides
 from famsim.sim import DivergenceError
 
 DEFAULT_SCENE = "paper_table1.yaml"
@@ -50,9 +51,39 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"famsim: {scene.name} ({len(cases)} case{'s' * (len(cases) != 1)}) -> {out}/")
     print(_HEADER)
     t0 = time.perf_counter()
-    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True))
-    print(f"wrote {out}/summary.json, {len(cases)} CSV + PNG, overview.png "
+    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True), record=args.record)
+    extra = f", {len(cases)} recordings (.npz)" if args.record else ""
+    print(f"wrote {out}/summary.json, {len(cases)} CSV + PNG, overview.png{extra} "
           f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    replay = None
+    if args.replay:
+        from famsim.viewer import load_recording
+
+        replay = load_recording(args.replay)
+        scene = Scene(name=f"replay {Path(args.replay).name}", cases=(replay["case"],), source=args.replay)
+        case = None
+    else:
+        scene = load_scene(args.scene or scene_path(DEFAULT_SCENE))
+        case = scene.case(args.case).name if args.case else None
+    from famsim.viewer import LiveView
+
+    view = LiveView(scene, case, host=args.host, port=args.port, replay=replay).start()
+    print(f"famsim view: http://{args.host}:{view.port}  (Ctrl-C to stop)", flush=True)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        while not stop.wait(0.5):
+            pass
+    finally:
+        view.close()
     return 0
 
 
@@ -83,7 +114,16 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--out", help="output folder (default: runs/<scene name>/)")
     run.add_argument("--case", help="run only this case")
     run.add_argument("--controller", choices=("pi", "pi_ff"), help="override every case's controller")
+    run.add_argument("--record", action="store_true",
+                     help="also save each case's states (<case>.npz) for famsim view --replay")
     run.set_defaults(func=cmd_run)
+    view = sub.add_parser("view", help="live web view of a scene (viser)")
+    view.add_argument("scene", nargs="?", help=f"scene YAML (default: the shipped {DEFAULT_SCENE})")
+    view.add_argument("--case", help="case to show first")
+    view.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1)")
+    view.add_argument("--port", type=int, default=8080, help="port (0 = any free one)")
+    view.add_argument("--replay", metavar="FILE", help="scrub a recording of famsim run --record")
+    view.set_defaults(func=cmd_view)
     sweep = sub.add_parser("sweep", help="run the cartesian product of values over scene keys")
     sweep.add_argument("scene", help="scene YAML (its cases are each swept)")
     sweep.add_argument("--set", action="append", metavar="KEY=VALUES",

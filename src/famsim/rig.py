@@ -70,8 +70,8 @@ def _place_anchor(spec: mujoco.MjSpec, body: str, l0: float) -> None:
     spec.body(body).pos[2] += l0 - gap
 
 
-def build_rig(case: CaseConfig) -> mujoco.MjModel:
-    """The dynamometer with this case's cylinder, valve, friction and FAM."""
+def rig_spec(case: CaseConfig) -> mujoco.MjSpec:
+    """The dynamometer with this case's cylinder, valve, friction and FAM (uncompiled)."""
     spec = mujoco.MjSpec.from_file(str(mjcf_path("dynamometer.xml")))
     _configure_fam(spec, case)
     _place_anchor(spec, "crosshead", case.fam.L0)
@@ -89,10 +89,10 @@ def build_rig(case: CaseConfig) -> mujoco.MjModel:
     act.actdim = ACTDIM[kind]
     act.userdata = actuator_user(kind, cylinder_vector(case))
     act.ctrlrange = [-case.valve.u_max, case.valve.u_max]
-    return spec.compile()
+    return spec
 
 
-def build_direct(case: CaseConfig) -> mujoco.MjModel:
+def direct_spec(case: CaseConfig) -> mujoco.MjSpec:
     """The desired system: the same FAM pulling the mass-spring-damper of eq. 12 directly."""
     spec = mujoco.MjSpec.from_file(str(mjcf_path("msd_direct.xml")))
     _configure_fam(spec, case)
@@ -102,7 +102,15 @@ def build_direct(case: CaseConfig) -> mujoco.MjModel:
     joint = spec.joint("x")
     joint.stiffness = [load.k, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
     joint.damping = [load.c, 0.0, 0.0]
-    return spec.compile()
+    return spec
+
+
+def build_rig(case: CaseConfig) -> mujoco.MjModel:
+    return rig_spec(case).compile()
+
+
+def build_direct(case: CaseConfig) -> mujoco.MjModel:
+    return direct_spec(case).compile()
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ def write_csv(rec: Record, path: Path) -> None:
 
 
 def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
-              on_case: Callable[[dict], None] | None = None, figures: bool = True) -> dict:
+              on_case: Callable[[dict], None] | None = None, figures: bool = True,
+              record: bool = False) -> dict:
     """Run ``cases`` (default: all of the scene) and write ``out`` atomically; return the summary."""
     cases = list(scene.cases if cases is None else cases)
     out = Path(out)
@@ -70,8 +71,13 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
     try:
         entries, items = [], []
         for case in cases:
-            rec = Simulation(case).run()
+            sim = Simulation(case)
+            rec = sim.run()
             entry = case_summary(case, rec)
+            if record:  # states for `famsim view --replay`
+                from famsim.viewer import save_recording
+
+                save_recording(tmp / f"{case.name}.npz", case, rec.data, sim.pressure, sim.dt)
             entries.append(entry)
             write_csv(rec, tmp / f"{case.name}.csv")
             nrmse = entry["emulation"]["nrmse"]

@@ -12,6 +12,7 @@ The viewer and the batch runner both drive this object; nothing downstream integ
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from famsim.control import PositionController
 from famsim.inputs import pressure_at
 from famsim.loads import MassSpringDamper
 from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector
-from famsim.scene import CaseConfig, validate_case
+from famsim.scene import CaseConfig, ControllerConfig, PressureConfig, validate_case
 from famsim.sensors import LoadCell, Lvdt
 
 COLUMNS = ("t", "x_des", "x_ref", "x_act", "F_cell", "P_A", "P_B", "u_cmd", "spool")
@@ -141,6 +142,21 @@ class Simulation:
         with callbacks.installed():
             mujoco.mj_forward(self.rig_model, self.rig)
             mujoco.mj_forward(self.direct_model, self.direct)
+
+    # ------------------------------------------------------------------ live changes
+
+    def set_pressure(self, cfg: PressureConfig) -> None:
+        """Change the FAM pressure input from the present tick on (the viewer's live knob)."""
+        self.case = dataclasses.replace(self.case, pressure=cfg)
+        for k in range(self.tick, len(self.pressure)):
+            self.pressure[k] = pressure_at(cfg, k * self.dt)
+
+    def set_controller(self, cfg: ControllerConfig) -> None:
+        """Change the position controller's type or gains now, keeping its integral state."""
+        integral = self.controller.integral
+        self.case = dataclasses.replace(self.case, controller=cfg)
+        self.controller = PositionController(cfg, self.cyl, self.dt)
+        self.controller.integral = integral
 
     # ------------------------------------------------------------------ readouts
 
