@@ -1,7 +1,6 @@
 """The live viser view: scene graph, GUI handles, pacing, live knobs, replay, CLI, a real browser."""
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -170,4 +169,21 @@ def test_browser_draws_the_rig_and_the_gui_changes_the_readout(view, tmp_path):
         assert _wait(lambda: view.g_status.value.startswith("paused"), 30)
         page.wait_for_function("() => [...document.querySelectorAll('input')].some(e => e.value.startsWith('paused'))",
                                timeout=30_000)
+        # Pick speed x0.5 in the page's dropdown and play: the real-time-factor readout follows.
+        page.get_by_role("button", name="play").click(timeout=30_000)
+        page.get_by_role("combobox", name="speed").click(timeout=30_000)
+        page.get_by_role("option", name="x0.5").click(timeout=30_000)
+        assert _wait(lambda: view.speed == 0.5, 30)
+        page.get_by_role("button", name="reset").click(timeout=30_000)  # 6 s of wall time at x0.5
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('input')].some(e => /^0\\.(4[5-9]|5[0-5])$/.test(e.value))",
+            timeout=30_000)
+        # A second browser watching, then leaving, changes nothing for the first.
+        other = browser.new_page()
+        other.goto(f"http://127.0.0.1:{view.port}", timeout=60_000)
+        other.wait_for_selector("canvas", timeout=60_000)
+        other.close()
+        page.get_by_role("button", name="reset").click(timeout=30_000)  # the first page still drives
+        assert _wait(lambda: 0.2 < view.sim.time < 2.0 and view.playing, 30)
+        assert "Connected" in page.content()
         browser.close()
