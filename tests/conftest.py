@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
-import pytest
+import os
 
-from famsim.scene import CaseConfig, load_scene
-from famsim.paths import scene_path
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported: offscreen video on a CPU
+
+import pytest  # noqa: E402
+
+from famsim.paths import scene_path  # noqa: E402
+from famsim.scene import CaseConfig, load_scene  # noqa: E402
 
 
 def case(m=5.0, k=125.0, zeta=1.0, ctrl="pi", duration=1.0, **sections) -> CaseConfig:

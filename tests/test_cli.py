@@ -35,7 +35,7 @@ def test_run_end_to_end_writes_summary_csv_and_figures(tmp_path):
     assert {"m", "k", "zeta", "c"} <= set(entry["load"])
     metrics = {"x_ss", "x_peak", "overshoot_pct", "t_peak", "t_settle_2pct", "wd_rad_s", "zeta_app", "wn_app"}
     assert metrics <= set(entry["desired"]) and metrics <= set(entry["actual"])
-    assert set(entry["emulation"]) == {"nrmse", "delay_ms", "max_abs_err_m"}
+    assert {"nrmse", "delay_ms", "max_abs_err_m"} <= set(entry["emulation"])
     assert entry["sim_time_s"] == 0.4 and entry["wall_s"] > 0
     assert entry["emulation"]["nrmse"] < 0.015
     with open(out / "m5_z2.csv") as f:

@@ -61,3 +61,39 @@ def test_cli_sweep_errors_exit_2(tmp_path):
     assert r.returncode == 2 and r.stderr.startswith("famsim: error: --set: load.m: 0") and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "famsim", "sweep", str(scene)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "nothing to sweep" in r.stderr
+
+
+def test_a_diverging_run_is_a_result_not_a_crash(tmp_path):
+    runs = expand(SCENE, parse_sets(["load.m=0.5,5", "load.zeta=0.1"]))[:2]  # 0.5 kg runs away
+    done, rows = run_sweep(runs, tmp_path, workers=1, progress=False)
+    with open(tmp_path / "results.csv") as f:
+        table = {r["load.m"]: r for r in csv.DictReader(f)}
+    assert (done, rows) == (2, 2)
+    assert table["0.5"]["status"] == "diverged" and table["0.5"]["emulation.nrmse"] == ""
+    assert table["5"]["status"] == "ok" and float(table["5"]["emulation.nrmse"]) > 0
+
+
+def test_ray_backend_gives_the_same_results_as_local_processes(tmp_path):
+    ray = pytest.importorskip("ray")
+    runs = expand(SCENE, parse_sets(["controller.type=pi_ff"]))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # a 2-CPU local cluster
+    try:
+        assert run_sweep(runs, tmp_path / "ray", progress=False, backend="ray") == (2, 2)
+    finally:
+        ray.shutdown()
+    run_sweep(runs, tmp_path / "local", workers=2, progress=False)
+    for path in (tmp_path / "ray" / "runs").iterdir():
+        a = json.loads(path.read_text())
+        b = json.loads((tmp_path / "local" / "runs" / path.name).read_text())
+        for entry in (a, b):
+            entry.pop("wall_s"), entry.pop("wall_desired_s")
+        assert a == b
+
+
+@pytest.mark.parametrize("name, runs", [("noise_filter", 60), ("envelope", 140), ("table3", 15)])
+def test_built_in_study_scenes_expand_to_their_grids(name, runs):
+    from famsim.paths import scene_path
+    from famsim.scene import load_scene
+
+    scene = load_scene(scene_path(f"studies/{name}.yaml"))
+    assert len(expand(scene, scene.sweep, name)) == runs

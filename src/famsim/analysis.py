@@ -1,8 +1,9 @@
 """Metrics of recorded responses (design.md 7). Reads arrays only; integrates nothing.
 
 Conventions: ``x_ss`` is the mean over the last 2 % of the record (at least 10 samples), so
-sensor noise does not set it; times are from the start of the record; a metric a response does
-not have (no overshoot, fewer than two extrema) is ``None``.
+sensor noise does not set it; times are from the start of the record; overshoot and ringing
+count only above 0.2 % of x_ss (and 5x the final noise); a metric a response does not have (no
+overshoot, fewer than two extrema) is ``None``.
 """
 
 from __future__ import annotations
@@ -45,8 +46,9 @@ def response_metrics(t: np.ndarray, x: np.ndarray) -> dict[str, float | None]:
     k_peak = int(np.argmax(x))
     x_peak = float(x[k_peak])
     scale = abs(x_ss) if x_ss else float(np.max(np.abs(x))) or 1.0
-    # What rises above this floor (noise of the final segment, or 1e-4 of x_ss) is ringing.
-    floor = max(5.0 * float(np.std(_tail(x))), 1e-4 * scale)
+    # What rises above this floor (5x the noise of the final segment, and at least 0.2 % of
+    # x_ss) is ringing; sub-0.2 % wiggles of a noisy, filtered loop are not an oscillation.
+    floor = max(5.0 * float(np.std(_tail(x))), 2e-3 * scale)
     overshoot = 100.0 * (x_peak - x_ss) / scale if x_peak - x_ss > floor else 0.0
     outside = np.flatnonzero(np.abs(x - x_ss) > 0.02 * scale)
     t_settle = float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
@@ -96,9 +98,11 @@ def emulation_metrics(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray) -> di
     """Emulation error of the piston x_act against the desired (direct-coupled) x_des."""
     err = x_act - x_des
     peak = float(np.max(np.abs(x_des))) or 1.0
+    tail = err[-max(10, len(err) // 5):]  # the last 20 %: what noise leaves after settling
     return {"nrmse": float(np.sqrt(np.mean(err**2)) / peak),
             "delay_ms": 1e3 * delay_s(t, x_act, x_des),
-            "max_abs_err_m": float(np.max(np.abs(err)))}
+            "max_abs_err_m": float(np.max(np.abs(err))),
+            "settled_rms_err_m": float(np.sqrt(np.mean(tail**2)))}
 
 
 def linearized(case: CaseConfig, x_op: float) -> dict[str, float]:

@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
+
+# MuJoCo chooses its offscreen GL backend at import: EGL works headless, on a CPU too (--video).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 from famsim.paths import scene_path
 from famsim.scene import Scene, SceneError, load_scene, with_overrides
@@ -51,10 +55,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"famsim: {scene.name} ({len(cases)} case{'s' * (len(cases) != 1)}) -> {out}/")
     print(_HEADER)
     t0 = time.perf_counter()
-    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True), record=args.record)
+    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True),
+              record=args.record or bool(args.video))
     extra = f", {len(cases)} recordings (.npz)" if args.record else ""
     print(f"wrote {out}/summary.json, {len(cases)} CSV + PNG, overview.png{extra} "
           f"in {time.perf_counter() - t0:.1f} s")
+    if args.video:
+        from famsim.video import write_video
+        from famsim.viewer import load_recording
+
+        target = Path(args.video)
+        for case in cases:
+            rec = load_recording(out / f"{case.name}.npz")
+            path = target if len(cases) == 1 else target.with_name(f"{target.stem}_{case.name}{target.suffix}")
+            frames = write_video(case, rec["data"], rec["dt"], path, fps=args.fps)
+            print(f"wrote {path} ({frames} frames at {args.fps:g} fps)")
+        if not args.record:
+            for case in cases:
+                (out / f"{case.name}.npz").unlink()
     return 0
 
 
@@ -100,7 +118,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs = expand(scene, grid)
     print(f"famsim: sweep {scene.name}: {len(runs)} runs over {', '.join(grid)} -> {out}/")
     t0 = time.perf_counter()
-    done, rows = run_sweep(runs, out, workers=args.workers, label=scene.name)
+    done, rows = run_sweep(runs, out, workers=args.workers, label=scene.name, backend=args.backend,
+                           address=args.ray_address)
     print(f"{done} run{'s' * (done != 1)} done now, {rows - done} reused; "
           f"{out}/results.csv has {rows} rows ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -116,6 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--controller", choices=("pi", "pi_ff"), help="override every case's controller")
     run.add_argument("--record", action="store_true",
                      help="also save each case's states (<case>.npz) for famsim view --replay")
+    run.add_argument("--video", metavar="FILE.mp4",
+                     help="render each case offscreen to FILE.mp4 (several cases: FILE_<case>.mp4)")
+    run.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
     run.set_defaults(func=cmd_run)
     view = sub.add_parser("view", help="live web view of a scene (viser)")
     view.add_argument("scene", nargs="?", help=f"scene YAML (default: the shipped {DEFAULT_SCENE})")
@@ -131,6 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     sweep.add_argument("--case", help="sweep only this case of the scene")
     sweep.add_argument("--workers", type=int, help="processes (default: all cores)")
     sweep.add_argument("--out", help="output folder (default: runs/<scene name>_sweep/)")
+    sweep.add_argument("--backend", choices=("processes", "ray"), default="processes",
+                       help="local processes (default) or a Ray cluster (pip install 'famsim[ray]')")
+    sweep.add_argument("--ray-address", help="ray.init(address=...); default: start a local one")
     sweep.set_defaults(func=cmd_sweep)
     args = parser.parse_args(argv)
     try:

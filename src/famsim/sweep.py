@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from famsim.runner import json_safe, case_summary
 from famsim.scene import CaseConfig, Scene, SceneError, build
-from famsim.sim import Simulation
+from famsim.sim import DivergenceError, Simulation
 
 
 def parse_values(text: str) -> list:
@@ -110,17 +110,29 @@ def run_id(case: CaseConfig) -> str:
 
 
 def run_one(case: CaseConfig) -> dict:
-    """Simulate one case and return its summary (the worker function)."""
-    return json_safe(case_summary(case, Simulation(case).run()))
+    """Simulate one case and return its summary (the worker function).
+
+    A run that diverges is a result too (where the emulation envelope ends): it is returned with
+    ``status: "diverged"`` and its message, and no metrics.
+    """
+    try:
+        return {"status": "ok", **json_safe(case_summary(case, Simulation(case).run()))}
+    except DivergenceError as exc:
+        return {"status": "diverged", "error": str(exc), "name": case.name}
+
+
+_METRICS = ("x_ss", "x_peak", "overshoot_pct", "t_peak", "t_settle_2pct", "wd_rad_s", "zeta_app", "wn_app")
+_COLUMNS = ([f"{s}.{k}" for s in ("desired", "actual") for k in _METRICS]
+            + [f"emulation.{k}" for k in ("nrmse", "delay_ms", "max_abs_err_m", "settled_rms_err_m")]
+            + ["tracking_delay_ms", "hit_end_stop", "sim_time_s", "wall_s"])
 
 
 def _flatten(entry: dict) -> dict:
-    out = {}
-    for section in ("desired", "actual", "emulation"):
-        for k, v in entry[section].items():
-            out[f"{section}.{k}"] = v
-    for k in ("tracking_delay_ms", "hit_end_stop", "sim_time_s", "wall_s"):
-        out[k] = entry[k]
+    """One results.csv row of metrics; empty cells for a diverged run."""
+    out = {"status": entry.get("status", "ok")}
+    for col in _COLUMNS:
+        section, _, key = col.partition(".")
+        out[col] = entry.get(section, {}).get(key) if key else entry.get(col)
     return out
 
 
@@ -142,34 +154,76 @@ def _write_results(out: Path, runs: list[tuple[CaseConfig, dict]]) -> int:
     return len(rows)
 
 
+def _local(todo: list[CaseConfig], workers: int):
+    """(case, summary) as local worker processes finish them."""
+    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_one, c): c for c in todo}
+        try:
+            for fut in cf.as_completed(futures):
+                yield futures[fut], fut.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def _ray(todo: list[CaseConfig], address: str | None):
+    """(case, summary) as a Ray cluster finishes them: the same run function, sent as tasks."""
+    try:
+        import ray
+    except ImportError:
+        raise SceneError("--backend", "ray", "Ray is not installed: pip install 'famsim[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(run_one)
+    pending = {remote.remote(c): c for c in todo}
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                yield pending.pop(ref), ray.get(ref)
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref)
+        raise
+
+
 def run_sweep(runs: list[tuple[CaseConfig, dict]], out: Path, workers: int | None = None,
-              progress: bool = True, label: str = "sweep") -> tuple[int, int]:
-    """Run the expanded sweep (:func:`expand`) into ``out``; return (runs done now, rows)."""
+              progress: bool = True, label: str = "sweep", backend: str = "processes",
+              address: str | None = None) -> tuple[int, int]:
+    """Run the expanded sweep (:func:`expand`) into ``out``; return (runs done now, rows).
+
+    ``backend`` is ``processes`` (local, ``workers`` of them, default all cores) or ``ray``
+    (``ray.init(address=address)``; None starts a local cluster).
+    """
     out = Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    todo = [(c, v) for c, v in runs if not (out / "runs" / f"{run_id(c)}.json").is_file()]
+    todo = [c for c, _ in runs if not (out / "runs" / f"{run_id(c)}.json").is_file()]
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     done = 0
     bar = tqdm(total=len(runs), initial=len(runs) - len(todo), unit="run", disable=not progress,
                desc=label, dynamic_ncols=True)
     try:
-        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_one, c): c for c, _ in todo}
-            try:
-                for fut in cf.as_completed(futures):
-                    case = futures[fut]
-                    entry = fut.result()
-                    path = out / "runs" / f"{run_id(case)}.json"
-                    tmp = path.with_suffix(".tmp")
-                    tmp.write_text(json.dumps(entry, indent=1))
-                    tmp.replace(path)  # a run's file exists only once it is complete
-                    done += 1
-                    bar.update()
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                raise
+        results = _ray(todo, address) if backend == "ray" else _local(todo, workers)
+        for case, entry in results:
+            path = out / "runs" / f"{run_id(case)}.json"
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(entry, indent=1))
+            tmp.replace(path)  # a run's file exists only once it is complete
+            done += 1
+            bar.update()
     finally:
         bar.close()
         rows = _write_results(out, runs)
     return done, rows
+
+
+def run_scene_sweep(path: str | Path, out: str | Path, workers: int | None = None) -> list[dict]:
+    """Run a scene's own ``sweep:`` section into ``out``; return results.csv as dicts of floats
+    (text cells kept as text, empty cells as None). The built-in studies start here."""
+    from famsim.scene import load_scene
+
+    scene = load_scene(path)
+    run_sweep(expand(scene, scene.sweep, str(path)), Path(out), workers=workers, label=scene.name)
+    with open(Path(out) / "results.csv") as f:
+        return [{k: _scalar(v) if v != "" else None for k, v in row.items()} for row in csv.DictReader(f)]

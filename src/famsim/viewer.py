@@ -27,63 +27,15 @@ import viser.uplot as uplot
 from mjviser import ViserMujocoScene
 
 from famsim.analysis import linearized, response_metrics
+from famsim.display import bladder_scale, display_model, pose, pressure_colour
 from famsim.paths import data_root
-from famsim.rig import direct_spec, rig_spec
 from famsim.scene import CaseConfig, Scene, build, load_scene, with_overrides
 from famsim.sim import COLUMNS, Simulation
 
-LOAD_OFFSET = (0.0, 0.45, 0.0)  # where the emulated load stands beside the rig (m)
 FRAME_HZ = 30.0
 PLOT_HZ = 10.0
 PLOT_WINDOW_S = 3.0
 SPEEDS = (0.1, 0.25, 0.5, 1.0)
-
-
-# ----------------------------------------------------------------------------- display model
-
-
-def display_model(case: CaseConfig) -> mujoco.MjModel:
-    """The rig plus the direct-coupled load twice (emulated ``load/`` and ghost ``ghost/``).
-
-    Only ever posed (qpos -> kinematics), never stepped: each copy shows a recorded coordinate.
-    """
-    spec = rig_spec(case)
-    for prefix, alpha in (("load/", 1.0), ("ghost/", 0.3)):
-        child = direct_spec(case)
-        base = child.worldbody.add_site(name="spring_base", pos=[0, 0, 0.03])
-        child.body("mass").add_site(name="spring_top", pos=[0, 0, -0.06])
-        spring = child.add_tendon(name="spring", width=0.006, rgba=[0.5, 0.5, 0.55, alpha])
-        spring.wrap_site(base.name)
-        spring.wrap_site("spring_top")
-        child.worldbody.add_geom(name="floor_pad", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                 size=[0.06, 0.06, 0.015], pos=[0, 0, 0.015],
-                                 rgba=[0.2, 0.32, 0.55, alpha], contype=0, conaffinity=0, group=2)
-        if alpha < 1.0:
-            for geom in child.geoms:
-                geom.rgba = [0.3, 0.6, 1.0, alpha]
-                geom.material = ""
-            child.tendon("fam").rgba = [0.3, 0.6, 1.0, alpha]
-            child.tendon("fam").material = ""
-        frame = spec.worldbody.add_frame(pos=list(LOAD_OFFSET))
-        spec.attach(child, prefix=prefix, frame=frame)
-    return spec.compile()
-
-
-def bladder_scale(length: float, l0: float, theta0: float) -> float:
-    """Radius ratio r / r0 of a FAM at ``length`` with its braid length kept constant.
-
-    Braid fibres of length b = L0 / cos(theta0): cos(theta) = L / b, and the circumference goes
-    with sin(theta), so r / r0 = sin(theta) / sin(theta0).
-    """
-    cos_t = min(1.0, max(-1.0, length / l0 * math.cos(theta0)))
-    return math.sqrt(1.0 - cos_t**2) / math.sin(theta0)
-
-
-def pressure_colour(p: float, p_max: float = 400e3) -> tuple[int, int, int]:
-    """Bladder colour: pale latex at 0 Pa to deep red at ``p_max``."""
-    f = min(max(p / p_max, 0.0), 1.0)
-    lo, hi = np.array([235, 215, 150]), np.array([200, 30, 30])
-    return tuple(int(v) for v in lo + f * (hi - lo))
 
 
 class RigScene:
@@ -96,8 +48,6 @@ class RigScene:
         self.scene = ViserMujocoScene(server, self.model, num_envs=1)
         self.scene.camera_tracking_enabled = False
         self.scene.show_tendons = True
-        self.q = {name: self.model.joint(name).qposadr[0] for name in ("piston", "load/x", "ghost/x")}
-        self.anchor = np.array(self.model.site("fam_anchor").pos) + self.model.body(0).pos
         mujoco.mj_kinematics(self.model, self.data)
         self.anchor = self.data.site("fam_anchor").xpos.copy()
         mesh = trimesh.load(data_root() / "assets" / "fam_bladder.stl")
@@ -108,13 +58,9 @@ class RigScene:
         self.theta0 = math.radians(case.fam.theta0_deg)
 
     def show(self, row: tuple[float, ...] | np.ndarray, pressure: float) -> None:
-        c = COLUMNS
         d = self.data
-        d.qpos[self.q["piston"]] = row[c.index("x_act")]
-        d.qpos[self.q["load/x"]] = row[c.index("x_ref")]
-        d.qpos[self.q["ghost/x"]] = row[c.index("x_des")]
-        mujoco.mj_fwdPosition(self.model, d)
-        length = self.case.fam.L0 - row[c.index("x_act")]
+        pose(self.model, d, row)
+        length = self.case.fam.L0 - row[COLUMNS.index("x_act")]
         r = bladder_scale(length, self.case.fam.L0, self.theta0)
         self.scene.update_from_mjdata(d)
         self.bladder.scale = (r, r, length / self.case.fam.L0)

@@ -1,0 +1,70 @@
+"""The display model: the rig with the emulated load and the desired ghost beside it.
+
+Shared by the live view and the video export; it is only ever posed from recorded rows
+(qpos -> kinematics), never stepped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from famsim.rig import direct_spec, rig_spec
+from famsim.scene import CaseConfig
+from famsim.sim import COLUMNS
+
+LOAD_OFFSET = (0.0, 0.45, 0.0)  # where the emulated load stands beside the rig (m)
+_X = {name: COLUMNS.index(col) for name, col in (("piston", "x_act"), ("load/x", "x_ref"), ("ghost/x", "x_des"))}
+
+
+def display_model(case: CaseConfig) -> mujoco.MjModel:
+    """The rig plus the direct-coupled load twice (emulated ``load/`` and ghost ``ghost/``).
+
+    Only ever posed (qpos -> kinematics), never stepped: each copy shows a recorded coordinate.
+    """
+    spec = rig_spec(case)
+    for prefix, alpha in (("load/", 1.0), ("ghost/", 0.3)):
+        child = direct_spec(case)
+        base = child.worldbody.add_site(name="spring_base", pos=[0, 0, 0.03])
+        child.body("mass").add_site(name="spring_top", pos=[0, 0, -0.06])
+        spring = child.add_tendon(name="spring", width=0.006, rgba=[0.5, 0.5, 0.55, alpha])
+        spring.wrap_site(base.name)
+        spring.wrap_site("spring_top")
+        child.worldbody.add_geom(name="floor_pad", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                 size=[0.06, 0.06, 0.015], pos=[0, 0, 0.015],
+                                 rgba=[0.2, 0.32, 0.55, alpha], contype=0, conaffinity=0, group=2)
+        if alpha < 1.0:
+            for geom in child.geoms:
+                geom.rgba = [0.3, 0.6, 1.0, alpha]
+                geom.material = ""
+            child.tendon("fam").rgba = [0.3, 0.6, 1.0, alpha]
+            child.tendon("fam").material = ""
+        frame = spec.worldbody.add_frame(pos=list(LOAD_OFFSET))
+        spec.attach(child, prefix=prefix, frame=frame)
+    return spec.compile()
+
+
+def bladder_scale(length: float, l0: float, theta0: float) -> float:
+    """Radius ratio r / r0 of a FAM at ``length`` with its braid length kept constant.
+
+    Braid fibres of length b = L0 / cos(theta0): cos(theta) = L / b, and the circumference goes
+    with sin(theta), so r / r0 = sin(theta) / sin(theta0).
+    """
+    cos_t = min(1.0, max(-1.0, length / l0 * math.cos(theta0)))
+    return math.sqrt(1.0 - cos_t**2) / math.sin(theta0)
+
+
+def pressure_colour(p: float, p_max: float = 400e3) -> tuple[int, int, int]:
+    """Bladder colour: pale latex at 0 Pa to deep red at ``p_max``."""
+    f = min(max(p / p_max, 0.0), 1.0)
+    lo, hi = np.array([235, 215, 150]), np.array([200, 30, 30])
+    return tuple(int(v) for v in lo + f * (hi - lo))
+
+
+def pose(model: mujoco.MjModel, data: mujoco.MjData, row) -> None:
+    """Put the display model in the state of one recorded row (piston, emulated load, ghost)."""
+    for joint, col in _X.items():
+        data.qpos[model.joint(joint).qposadr[0]] = row[col]
+    mujoco.mj_fwdPosition(model, data)
