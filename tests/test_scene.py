@@ -39,7 +39,10 @@ def _write(tmp_path, body):
 
 
 @pytest.mark.parametrize("body, key, allowed", [
-    ("cases: [{name: a, load: {mass: 5}}]", "cases[0].load.mass", "allowed: m, k, zeta"),
+    ("cases: [{name: a, load: {mass: 5}}]", "cases[0].load.mass", "allowed: type, m, k, zeta, file"),
+    ("cases: [{name: a, load: {type: mjcf}}]", "cases[0].load.file", "needs its MJCF file"),
+    ("cases: [{name: a, load: {type: mjcf, file: nope.xml, origin: o, insertion: i}}]", "cases[0].load.file", "no such MJCF file"),
+    ("cases: [{name: a, load: {via: s1}}]", "cases[0].load.via", "expected a list"),
     ("cases: [{name: a, load: {m: -5}}]", "cases[0].load.m", "allowed: > 0"),
     ("cases: [{name: a, load: {m: five}}]", "cases[0].load.m", "expected float"),
     ("cases: [{name: a, load: {zeta: -1}}]", "cases[0].load.zeta", "allowed: >= 0"),

@@ -27,7 +27,7 @@ def test_expand_is_the_validated_cartesian_product():
     assert len(runs) == 2 * 2 * 3
     assert {(c.name, c.controller.kp, c.load.zeta) for c, _ in runs} == {
         (n, kp, z) for n in "ab" for kp in (4000.0, 6000.0) for z in (1.0, 1.5, 2.0)}
-    with pytest.raises(SceneError, match=r"--set: load.mass: unknown key; allowed: m, k, zeta"):
+    with pytest.raises(SceneError, match=r"--set: load.mass: unknown key; allowed: type, m, k, zeta"):
         expand(SCENE, parse_sets(["load.mass=1"]))
     with pytest.raises(SceneError, match=r"load.m: -1.0 is out of range"):
         expand(SCENE, parse_sets(["load.m=-1,2"]))

@@ -187,3 +187,17 @@ def test_browser_draws_the_rig_and_the_gui_changes_the_readout(view, tmp_path):
         assert _wait(lambda: 0.2 < view.sim.time < 2.0 and view.playing, 30)
         assert "Connected" in page.content()
         browser.close()
+
+
+def test_limb_scene_shows_the_limb_beside_the_rig():
+    v = LiveView(load_scene(scene_path("arm_2dof.yaml")), "sine_pi_ff", port=0).start()
+    try:
+        m = v.rig_scene.model
+        names = {m.body(i).name for i in range(m.nbody)}
+        assert {"load/upper_arm", "load/forearm", "ghost/upper_arm", "ghost/forearm"} <= names
+        assert _wait(lambda: v.sim.time > 0.3)
+        d = v.rig_scene.data
+        elbow = m.joint("load/elbow").qposadr[0]
+        assert _wait(lambda: abs(d.qpos[elbow]) > 1e-3)  # the emulated forearm swings in the view
+    finally:
+        v.close()

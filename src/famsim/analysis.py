@@ -58,7 +58,7 @@ def response_metrics(t: np.ndarray, x: np.ndarray) -> dict[str, float | None]:
         half_periods = np.diff([e[0] for e in ext])
         wd = math.pi / float(np.mean(half_periods))
     zeta = None
-    if overshoot > 0.0 and ext:
+    if 0.0 < overshoot < 100.0 and ext:  # a step response's overshoot; beyond 100 % it is no step
         ln_os = math.log(overshoot / 100.0)
         zeta = -ln_os / math.sqrt(math.pi**2 + ln_os**2)
     wn = wd / math.sqrt(1.0 - zeta**2) if wd is not None and zeta is not None else None

@@ -68,7 +68,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         for case in cases:
             rec = load_recording(out / f"{case.name}.npz")
             path = target if len(cases) == 1 else target.with_name(f"{target.stem}_{case.name}{target.suffix}")
-            frames = write_video(case, rec["data"], rec["dt"], path, fps=args.fps)
+            frames = write_video(case, rec["data"], rec["dt"], path, fps=args.fps, limb_qpos=rec["limb_qpos"])
             print(f"wrote {path} ({frames} frames at {args.fps:g} fps)")
         if not args.record:
             for case in cases:

@@ -13,11 +13,21 @@ import numpy as np
 
 
 class Load(Protocol):
+    """What the admittance controller drives (see also famsim.limbs.MjcfLoad)."""
+
+    x: float  # displacement along the FAM line now (m, + = FAM contraction)
+
     def reset(self) -> None: ...
 
     def step(self, force: float) -> tuple[float, float, float]:
         """Advance one tick under ``force`` (N, FAM tension); return (x, v, a)."""
         ...
+
+    def state(self) -> object:
+        """Everything needed to resume exactly (for snapshots)."""
+        ...
+
+    def set_state(self, state: object) -> None: ...
 
 
 def expm(a: np.ndarray) -> np.ndarray:
@@ -57,8 +67,11 @@ class MassSpringDamper:
         self.x = 0.0
         self.v = 0.0
 
-    def acceleration(self, force: float) -> float:
-        return (force - self.m * self.g - self.c * self.v - self.k * self.x) / self.m
+    def state(self) -> tuple[float, float]:
+        return self.x, self.v
+
+    def set_state(self, state: tuple[float, float]) -> None:
+        self.x, self.v = state
 
     def step(self, force: float) -> tuple[float, float, float]:
         net = force - self.m * self.g

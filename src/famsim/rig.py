@@ -93,7 +93,12 @@ def rig_spec(case: CaseConfig) -> mujoco.MjSpec:
 
 
 def direct_spec(case: CaseConfig) -> mujoco.MjSpec:
-    """The desired system: the same FAM pulling the mass-spring-damper of eq. 12 directly."""
+    """The desired system: the same FAM pulling the load directly (no cylinder): the
+    mass-spring-damper of eq. 12, or the limb MJCF with the FAM on its path."""
+    if case.load.type == "mjcf":
+        from famsim.limbs import limb_spec
+
+        return limb_spec(case, "direct")
     spec = mujoco.MjSpec.from_file(str(mjcf_path("msd_direct.xml")))
     _configure_fam(spec, case)
     _place_anchor(spec, "anchor", case.fam.L0)

@@ -26,11 +26,9 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
     """The summary.json entry of one case."""
     t = rec["t"]
     desired = response_metrics(t, rec["x_des"])
-    load = case.load
     return {
         "name": case.name,
-        "load": {"type": "mass_spring_damper", "m": load.m, "k": load.k, "zeta": load.zeta,
-                 "c": load.c, **linearized(case, desired["x_ss"])},
+        "load": load_summary(case, desired["x_ss"]),
         "controller": asdict(case.controller),
         "cylinder_model": case.cylinder.model,
         "pressure": asdict(case.pressure),
@@ -44,6 +42,23 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
         "wall_s": rec.wall_s,
         "wall_desired_s": rec.wall_desired_s,
     }
+
+
+def load_summary(case: CaseConfig, x_op: float) -> dict:
+    """The load's fields as fit its type (a limb has a file and FAM path, not m, k, zeta)."""
+    load = case.load
+    if load.type == "mjcf":
+        return {"type": "mjcf", "file": load.file, "origin": load.origin, "via": list(load.via),
+                "insertion": load.insertion, "tendon": load.tendon, "rest_key": load.rest_key}
+    return {"type": "mass_spring_damper", "m": load.m, "k": load.k, "zeta": load.zeta, "c": load.c,
+            **linearized(case, x_op)}
+
+
+def load_title(case: CaseConfig) -> str:
+    load = case.load
+    if load.type == "mjcf":
+        return f"{case.name}: {Path(load.file).stem} ({case.controller.type}, {case.pressure.type})"
+    return f"{case.name}: m={load.m:g} k={load.k:g} zeta={load.zeta:g} ({case.controller.type})"
 
 
 def json_safe(obj):
@@ -77,11 +92,11 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
             if record:  # states for `famsim view --replay`
                 from famsim.viewer import save_recording
 
-                save_recording(tmp / f"{case.name}.npz", case, rec.data, sim.pressure, sim.dt)
+                save_recording(tmp / f"{case.name}.npz", case, rec.data, sim.pressure, sim.dt, rec.limb_qpos)
             entries.append(entry)
             write_csv(rec, tmp / f"{case.name}.csv")
             nrmse = entry["emulation"]["nrmse"]
-            title = f"{case.name}: m={case.load.m:g} k={case.load.k:g} zeta={case.load.zeta:g} ({case.controller.type})"
+            title = load_title(case)
             if figures:
                 case_figure(rec, title, nrmse, tmp / f"{case.name}.png")
             items.append((f"{case.name} ({case.controller.type})", rec, nrmse))

@@ -130,11 +130,25 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class LoadConfig:
-    """The emulated mass-spring-damper of eq. 12 (seed Tables 1-2)."""
+    """The emulated load: the mass-spring-damper of eq. 12 (seed Tables 1-2), or a limb MJCF.
 
+    For ``type: mjcf`` the FAM runs from the ``origin`` site (fixed side) through the ``via``
+    sites to the ``insertion`` site (on the limb), or along an existing spatial ``tendon``; famsim
+    adds that path tendon and its actuator, and moves the origin along the first segment so that
+    the FAM is exactly L0 long in the rest pose (keyframe ``rest_key``, else qpos0). x is the
+    tendon's shortening from L0. ``file`` is relative to the scene file, else to famsim's data.
+    """
+
+    type: Literal["msd", "mjcf"] = "msd"
     m: float = num(5.0, 0.0, 1e4, lo_open=True, doc="m_des, kg")
     k: float = num(125.0, 0.0, 1e7, doc="k_des, N/m")
     zeta: float = num(1.0, 0.0, 1e3, doc="zeta: c = 2 zeta sqrt(k m)")
+    file: str | None = None
+    origin: str | None = None
+    insertion: str | None = None
+    via: tuple[str, ...] = ()
+    tendon: str | None = None
+    rest_key: str | None = None
 
     @property
     def c(self) -> float:
@@ -143,14 +157,17 @@ class LoadConfig:
 
 @dataclass(frozen=True)
 class PressureConfig:
-    """FAM pressure input (gauge): a step, a ramp or a sine about ``value``."""
+    """FAM pressure input (gauge): a step, a ramp or a sine about ``value``, or a recorded
+    ``profile``: a CSV file of ``t, P`` rows (s, Pa; a header line is allowed), interpolated
+    linearly and held past its ends."""
 
-    type: Literal["step", "ramp", "sine"] = "step"
+    type: Literal["step", "ramp", "sine", "profile"] = "step"
     value: float = num(206840.0, 0.0, 1e6, doc="Pa (30 psi)")
     t0: float = num(0.0, 0.0, 1e4, doc="s, start of the input")
     ramp_time: float = num(0.5, 0.0, 1e4, lo_open=True, doc="ramp: s from 0 to value")
     amplitude: float = num(50000.0, 0.0, 1e6, doc="sine: Pa")
     frequency_hz: float = num(1.0, 0.0, 1e3, lo_open=True, doc="sine: Hz")
+    file: str | None = None
 
 
 @dataclass(frozen=True)
@@ -221,6 +238,11 @@ def _coerce(value: Any, tp: Any, source: str, key: str) -> Any:
             return None
         (inner,) = [a for a in args if a is not type(None)]
         return _coerce(value, inner, source, key)
+    if origin is tuple:  # tuple[str, ...] from a YAML list (or a config's own tuple)
+        if not isinstance(value, (list, tuple)):
+            raise SceneError(source, key, f"{value!r} is a {type(value).__name__}; expected a list")
+        (inner, _) = typing.get_args(tp)
+        return tuple(_coerce(v, inner, source, f"{key}[{i}]") for i, v in enumerate(value))
     if origin is Literal:
         if value not in typing.get_args(tp):
             raise SceneError(source, key, f"{value!r} is not allowed; use {_type_name(tp)}")
@@ -277,7 +299,23 @@ def _merge(base: dict, over: dict) -> dict:
 
 def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case") -> None:
     """Relations between fields that one field's range cannot express (SceneError if broken)."""
-    cyl, fr = case.cylinder, case.friction
+    cyl, fr, load = case.cylinder, case.friction, case.load
+    if load.type == "mjcf":
+        if not load.file:
+            raise SceneError(source, f"{key}.load.file", "a load of type mjcf needs its MJCF file")
+        if not load.tendon and not (load.origin and load.insertion):
+            raise SceneError(source, f"{key}.load", "name the FAM's origin and insertion sites, or a tendon")
+        if not Path(load.file).is_file():
+            raise SceneError(source, f"{key}.load.file", f"{load.file}: no such MJCF file")
+    if case.pressure.type == "profile":
+        from famsim.inputs import load_profile
+
+        if not case.pressure.file:
+            raise SceneError(source, f"{key}.pressure.file", "a pressure profile needs its CSV file")
+        try:
+            load_profile(case.pressure.file)
+        except (OSError, ValueError) as exc:
+            raise SceneError(source, f"{key}.pressure.file", str(exc)) from None
     if cyl.rod >= cyl.bore:
         raise SceneError(source, f"{key}.cylinder.rod", f"{cyl.rod:g} must be < bore ({cyl.bore:g})")
     if fr.static < fr.coulomb:
@@ -315,6 +353,22 @@ def _stable_step(case: CaseConfig) -> float:
     return 2.0 * cyl.moving_mass / cyl.reduced_kv
 
 
+def _resolve_files(case: CaseConfig, source: str) -> CaseConfig:
+    """Relative load and pressure files are looked up beside the scene file, then in famsim's data."""
+    from famsim.paths import data_root
+
+    here = Path(source).parent if source != "<scene>" else Path.cwd()
+    for section in ("load", "pressure"):
+        name = getattr(case, section).file
+        if not name or Path(name).is_absolute():
+            continue
+        for base in (here, data_root(), Path.cwd()):
+            if (base / name).is_file():
+                case = with_overrides(case, **{section: {"file": str((base / name).resolve())}})
+                break
+    return case
+
+
 def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene") -> Scene:
     """Validate a scene mapping (as loaded from YAML) into a :class:`Scene`."""
     if not isinstance(data, dict):
@@ -343,6 +397,7 @@ def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene")
         if not isinstance(raw, dict):
             raise SceneError(source, key, "expected a mapping")
         case = build(CaseConfig, _merge(defaults, raw), source, key)
+        case = _resolve_files(case, source)
         if "name" not in raw:
             case = dataclasses.replace(case, name=f"case{i}")
         if case.name in seen:

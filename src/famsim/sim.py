@@ -23,7 +23,8 @@ import numpy as np
 from famsim import callbacks, hydraulics as hy
 from famsim.control import PositionController
 from famsim.inputs import pressure_at
-from famsim.loads import MassSpringDamper
+from famsim.limbs import MjcfLoad, rest_qpos
+from famsim.loads import Load, MassSpringDamper
 from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector
 from famsim.scene import CaseConfig, ControllerConfig, PressureConfig, validate_case
 from famsim.sensors import LoadCell, Lvdt
@@ -43,6 +44,7 @@ class Record:
     hit_end_stop: bool
     wall_s: float = float("nan")  # emulation (rig + controller + recording) wall time
     wall_desired_s: float = float("nan")  # direct-coupled twin wall time
+    limb_qpos: np.ndarray | None = None  # limb loads: emulated qpos | twin qpos, one row a tick
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, COLUMNS.index(name)]
@@ -56,7 +58,7 @@ class Snapshot:
     tick: int
     rig: np.ndarray
     direct: np.ndarray
-    load: tuple[float, float]
+    load: object
     integral: float
     filter: tuple[float, float, bool] | None
 
@@ -80,7 +82,14 @@ class Simulation:
         self._ctrl, self._qpos, self._sensordata = self.rig.ctrl, self.rig.qpos, self.rig.sensordata
         self.cyl = cylinder_vector(case)
         g = case.sim.gravity
-        self.load = MassSpringDamper(case.load.m, case.load.k, case.load.c, g, self.dt)
+        if case.load.type == "mjcf":
+            self.load: Load = MjcfLoad(case, self.dt)
+            self._direct_rest = rest_qpos(self.direct_model, case.load.rest_key, str(case.load.file))
+        else:
+            self.load = MassSpringDamper(case.load.m, case.load.k, case.load.c, g, self.dt)
+            self._direct_rest = self.direct_model.qpos0.copy()
+        self._direct_fam = self.direct_model.actuator("fam").id
+        self._direct_tendon = self.direct_model.tendon("fam").id
         self.controller = PositionController(case.controller, self.cyl, self.dt)
         s = case.sensors
         rng = np.random.default_rng(s.seed)
@@ -101,6 +110,7 @@ class Simulation:
         m, d, i = self.rig_model, self.rig, self.idx
         mujoco.mj_resetData(m, d)
         mujoco.mj_resetData(self.direct_model, self.direct)
+        self.direct.qpos[:] = self._direct_rest
         full = self.case.cylinder.model == "full"
         if full:
             weight = -self.case.cylinder.moving_mass * self.case.sim.gravity
@@ -127,14 +137,14 @@ class Simulation:
 
         f = self.load_cell.filter
         return Snapshot(self.tick, state(self.rig_model, self.rig),
-                        state(self.direct_model, self.direct), (self.load.x, self.load.v),
+                        state(self.direct_model, self.direct), self.load.state(),
                         self.controller.integral, (f.z1, f.z2, f._primed) if f else None)
 
     def restore(self, snap: Snapshot) -> None:
         mujoco.mj_setState(self.rig_model, self.rig, snap.rig, _STATE)
         mujoco.mj_setState(self.direct_model, self.direct, snap.direct, _STATE)
         self.tick = snap.tick
-        self.load.x, self.load.v = snap.load
+        self.load.set_state(snap.load)
         self.controller.integral = snap.integral
         if snap.filter is not None:
             f = self.load_cell.filter
@@ -212,8 +222,16 @@ class Simulation:
             mujoco.mj_step(m, d, self.substeps - 1)
 
     def _tick_direct(self) -> None:
-        self.direct.ctrl[0] = self.pressure[self.tick]
+        self.direct.ctrl[self._direct_fam] = self.pressure[self.tick]
         mujoco.mj_step(self.direct_model, self.direct, self.substeps)
+
+    def x_des(self) -> float:
+        """The desired response now: the twin's FAM shortening from L0 (tendon length fresh,
+        not the one mj_step computed before its last integration)."""
+        m, d = self.direct_model, self.direct
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_tendon(m, d)
+        return self.case.fam.L0 - float(d.ten_length[self._direct_tendon])
 
     def step(self) -> tuple[float, ...]:
         """Advance the rig and the twin one control tick (the viewer's path); return the row
@@ -228,10 +246,16 @@ class Simulation:
             self._check()
         return row
 
+    def limb_qpos(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Joint positions of the emulated limb and of the direct-coupled one (limb loads)."""
+        if self.case.load.type != "mjcf":
+            return None
+        return self.load.data.qpos.copy(), self.direct.qpos.copy()
+
     def sample(self) -> tuple[float, ...]:
         """The row of :data:`COLUMNS` at the last measurement."""
         pa, pb = self.pressures()
-        return (self.time, float(self.direct.qpos[0]), self.load.x,
+        return (self.time, self.x_des(), self.load.x,
                 float(self.rig.qpos[self.idx.qpos]), self._f_meas, pa, pb, self._u, self.spool())
 
     def _check(self) -> None:
@@ -261,6 +285,9 @@ class Simulation:
         n = self.n_ticks
         rows = np.empty((n + 1, 7))  # x_ref, x_act, F_cell, psi_A, psi_B, spool, u_cmd
         x_des = np.empty(n + 1)
+        limb = self.case.load.type == "mjcf"
+        nq = self.direct_model.nq
+        qpos = np.empty((n + 1, 2 * nq)) if limb else None
         d, act, q = self.rig, self.rig.act, self.idx.qpos
         full = self.case.cylinder.model == "full"
         adr = self.idx.act_adr
@@ -275,6 +302,8 @@ class Simulation:
                 row = rows[k]
                 row[0], row[1], row[2] = load.x, x, self._f_meas
                 row[3], row[4], row[5] = act[adr], act[k_psi_b], act[k_spool]
+                if limb:
+                    qpos[k, :nq] = self.load.data.qpos
                 if k < n:
                     actuate()
                     self.tick += 1
@@ -285,14 +314,18 @@ class Simulation:
             wall = time.perf_counter() - t0
             self.tick = 0
             t0 = time.perf_counter()
-            x_des[0] = self.direct.qpos[0]
+            x_des[0] = self.x_des()
+            if limb:
+                qpos[0, nq:] = self.direct.qpos
             for k in range(1, n + 1):
                 self._tick_direct()
                 self.tick += 1
-                x_des[k] = self.direct.qpos[0]
+                x_des[k] = self.x_des()
+                if limb:
+                    qpos[k, nq:] = self.direct.qpos
             self._check()
             wall_direct = time.perf_counter() - t0
         pressures = np.array([self._pressures(x, pa, pb) for x, pa, pb in rows[:, [1, 3, 4]]])
         data = np.column_stack([np.arange(n + 1) * self.dt, x_des, rows[:, 0], rows[:, 1],
                                 rows[:, 2], pressures, rows[:, 6], rows[:, 5]])
-        return Record(data, self.hit_end_stop, wall, wall_direct)
+        return Record(data, self.hit_end_stop, wall, wall_direct, qpos)

@@ -16,7 +16,7 @@ from famsim.scene import CaseConfig
 
 
 def write_video(case: CaseConfig, data: np.ndarray, dt: float, path: Path, fps: float = 30.0,
-                size: tuple[int, int] = (640, 480)) -> int:
+                size: tuple[int, int] = (640, 480), limb_qpos: np.ndarray | None = None) -> int:
     """Render the rig, the emulated load and the ghost from recorded rows; return the frame count."""
     try:
         import imageio.v2 as imageio
@@ -33,8 +33,9 @@ def write_video(case: CaseConfig, data: np.ndarray, dt: float, path: Path, fps: 
     width, height = size
     with mujoco.Renderer(model, height, width) as renderer, \
             imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8) as out:
-        for row in data[::every]:
-            pose(model, state, row)
+        for k in range(0, len(data), every):
+            limb = None if limb_qpos is None else np.split(limb_qpos[k], 2)
+            pose(model, state, data[k], *(limb or (None, None)))
             renderer.update_scene(state, cam)
             out.append_data(renderer.render())
             frames += 1

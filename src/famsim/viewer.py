@@ -57,9 +57,10 @@ class RigScene:
             color=pressure_colour(0.0), position=tuple(self.anchor))
         self.theta0 = math.radians(case.fam.theta0_deg)
 
-    def show(self, row: tuple[float, ...] | np.ndarray, pressure: float) -> None:
+    def show(self, row: tuple[float, ...] | np.ndarray, pressure: float,
+             limb_qpos: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         d = self.data
-        pose(self.model, d, row)
+        pose(self.model, d, row, *(limb_qpos or (None, None)))
         length = self.case.fam.L0 - row[COLUMNS.index("x_act")]
         r = bladder_scale(length, self.case.fam.L0, self.theta0)
         self.scene.update_from_mjdata(d)
@@ -181,7 +182,7 @@ class LiveView:
             self.g_k = gui.add_slider("k (N/m)", 0.0, 1000.0, 5.0, 125.0)
             self.g_zeta_in = gui.add_slider("zeta", 0.0, 30.0, 0.1, 1.0)
         with gui.add_folder("FAM pressure (live)", expand_by_default=False):
-            self.g_ptype = gui.add_dropdown("input", ("step", "ramp", "sine"), initial_value="step")
+            self.g_ptype = gui.add_dropdown("input", ("step", "ramp", "sine", "profile"), initial_value="step")
             self.g_p = gui.add_slider("P (kPa)", 0.0, 600.0, 1.0, 206.84)
             self.g_pamp = gui.add_slider("sine amplitude (kPa)", 0.0, 200.0, 1.0, 50.0)
             self.g_pfreq = gui.add_slider("sine frequency (Hz)", 0.1, 10.0, 0.1, 1.0)
@@ -302,16 +303,17 @@ class LiveView:
                 return
             self.rows.append(self.sim.step())
 
-    def _current(self) -> tuple[np.ndarray, tuple | np.ndarray, float]:
-        """(rows so far, latest row, FAM pressure now)."""
+    def _current(self):
+        """(rows so far, latest row, FAM pressure now, limb joint positions or None)."""
         if self.replay is not None:
             data = self.replay["data"]
             k = self.replay_tick
-            p = self.replay["pressure"][k]
-            return data[: k + 1], data[k], p
+            q = self.replay.get("limb_qpos")
+            limb = None if q is None else (q[k, : q.shape[1] // 2], q[k, q.shape[1] // 2:])
+            return data[: k + 1], data[k], self.replay["pressure"][k], limb
         rows = np.array(self.rows) if self.rows else np.array([self.sim.sample()])
         k = max(self.sim.tick - 1, 0)
-        return rows, rows[-1], self.sim.pressure[min(k, len(self.sim.pressure) - 1)]
+        return rows, rows[-1], self.sim.pressure[min(k, len(self.sim.pressure) - 1)], self.sim.limb_qpos()
 
     def _loop(self) -> None:
         frame = 1.0 / FRAME_HZ
@@ -345,9 +347,9 @@ class LiveView:
                     self._anchor = None
             now = time.perf_counter()
             if now >= next_frame:
-                rows, row, p = self._current()
+                rows, row, p, limb = self._current()
                 with self.server.atomic():
-                    self.rig_scene.show(row, p)
+                    self.rig_scene.show(row, p, limb)
                 frames += 1
                 next_frame = now + frame
                 if now - rtf_mark[0] >= 1.0 or row[0] < rtf_mark[1]:  # each second, or after a reset
@@ -394,10 +396,12 @@ class LiveView:
 # ----------------------------------------------------------------------------- recordings
 
 
-def save_recording(path: Path, case: CaseConfig, data: np.ndarray, pressure: list[float], dt: float) -> None:
+def save_recording(path: Path, case: CaseConfig, data: np.ndarray, pressure: list[float], dt: float,
+                   limb_qpos: np.ndarray | None = None) -> None:
     """A run's states at the control rate, with its case, for ``famsim view --replay``."""
+    extra = {} if limb_qpos is None else {"limb_qpos": limb_qpos}
     np.savez_compressed(path, data=data, columns=np.array(COLUMNS), pressure=np.asarray(pressure[: len(data)]),
-                        dt=dt, case=json.dumps(dataclasses.asdict(case)))
+                        dt=dt, case=json.dumps(dataclasses.asdict(case)), **extra)
 
 
 def load_recording(path: str | Path) -> dict:
@@ -411,6 +415,7 @@ def load_recording(path: str | Path) -> dict:
             if tuple(z["columns"]) != COLUMNS:
                 raise SceneError(str(path), "columns", "not a famsim recording of this version")
             case = build(CaseConfig, json.loads(str(z["case"])), str(path), "case")
-            return {"data": z["data"], "pressure": z["pressure"], "dt": float(z["dt"]), "case": case}
+            return {"data": z["data"], "pressure": z["pressure"], "dt": float(z["dt"]), "case": case,
+                    "limb_qpos": z["limb_qpos"] if "limb_qpos" in z else None}
     except (OSError, ValueError, KeyError) as exc:
         raise SceneError(str(path), "", f"not a famsim recording ({exc})") from None

@@ -1,0 +1,128 @@
+"""Limb MJCF loads: shipped models, FAM path placement, emulation vs. direct coupling, errors."""
+
+import textwrap
+
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import case
+from famsim.analysis import emulation_metrics
+from famsim.limbs import MjcfLoad, limb_spec
+from famsim.paths import data_root, scene_path
+from famsim.scene import SceneError, load_scene, with_overrides
+from famsim.sim import Simulation
+
+LOADS = data_root() / "mjcf" / "loads"
+LIMB_SCENES = ("arm_1dof", "arm_2dof", "knee_seated", "msd_mjcf")
+
+
+def _limb(name, **load):
+    via = ["patella"] if name == "knee_seated" else []
+    return {"type": "mjcf", "file": str(LOADS / f"{name}.xml"), "origin": "fam_origin",
+            "insertion": "fam_insertion", "via": via, **load}
+
+
+def _nrmse(rec):
+    return emulation_metrics(rec["t"], rec["x_act"], rec["x_des"])["nrmse"]
+
+
+@pytest.mark.parametrize("scene", LIMB_SCENES)
+def test_every_shipped_limb_compiles_and_steps_warning_free(scene):
+    for c in load_scene(scene_path(f"{scene}.yaml")).cases:
+        sim = Simulation(with_overrides(c, sim={"duration": 0.5}))
+        sim.run()
+        for d in (sim.rig, sim.direct, sim.load.data):
+            assert all(w.number == 0 for w in d.warning), (scene, c.name)
+
+
+@pytest.mark.parametrize("name", ["arm_1dof", "arm_2dof", "knee_seated", "msd"])
+def test_the_fam_path_is_l0_long_in_the_rest_pose(name):
+    for role in ("emulated", "direct"):
+        c = case(load=_limb(name), fam={"L0": 0.127})
+        m = limb_spec(c, role).compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_tendon(m, d)
+        assert d.ten_length[m.tendon("fam").id] == pytest.approx(0.127, abs=1e-9)
+
+
+def test_the_mjcf_mass_spring_damper_agrees_with_the_analytic_one():
+    analytic = Simulation(case(ctrl="pi_ff", duration=3.0)).run()
+    mjcf = Simulation(case(ctrl="pi_ff", duration=3.0, load=_limb("msd"))).run()
+    for col in ("x_des", "x_act"):
+        err = np.sqrt(np.mean((mjcf[col] - analytic[col]) ** 2)) / np.max(np.abs(analytic[col]))
+        assert err < 1e-3, col
+
+
+@pytest.mark.parametrize("name", ["arm_1dof", "arm_2dof"])
+@pytest.mark.parametrize("pressure", [{"type": "step"}, {"type": "sine", "amplitude": 50000.0, "frequency_hz": 1.0}])
+def test_pi_ff_emulates_the_arms_within_2_percent(name, pressure):
+    rec = Simulation(case(ctrl="pi_ff", duration=3.0, load=_limb(name), pressure=pressure)).run()
+    assert np.max(rec["x_des"]) > 0.005  # the FAM really moves the arm (mm)
+    assert _nrmse(rec) <= 0.02
+
+
+def test_emulated_limb_force_moves_the_arm_like_gravity_says():
+    """No FAM force: the forearm hangs on the FAM rope at rest; a pull lifts it (x > 0)."""
+    load = MjcfLoad(case(load=_limb("arm_1dof")), 1e-3)
+    for _ in range(200):
+        x, v, a = load.step(0.0)
+    assert abs(x) < 1e-4
+    for _ in range(200):
+        x, v, a = load.step(120.0)
+    assert x > 0.002
+
+
+def _write(tmp_path, xml):
+    path = tmp_path / "limb.xml"
+    path.write_text(textwrap.dedent(xml))
+    return str(path)
+
+
+ARM = """
+<mujoco><worldbody><site name="o" pos="0 0 1"/>
+  <body name="b" pos="0 0 0.7"><joint name="j" type="hinge" axis="0 -1 0"/>
+    <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/><site name="i" pos="0.04 0 0"/>
+  </body></worldbody></mujoco>"""
+
+
+def test_limb_errors_name_the_file_and_the_element(tmp_path):
+    good = _write(tmp_path, ARM)
+    with pytest.raises(SceneError, match=r"limb.xml: site 'nope': no such site"):
+        limb_spec(case(load=_limb("arm_1dof", file=good, origin="nope", insertion="i")), "direct")
+    with pytest.raises(SceneError, match=r"tendon 'x': no such tendon"):
+        limb_spec(case(load=_limb("arm_1dof", file=good, tendon="x")), "direct")
+    broken = tmp_path / "broken.xml"
+    broken.write_text("<mujoco><worldbody><body><geom type='sphere'/></worldbody></mujoco>")
+    with pytest.raises(SceneError, match=r"broken.xml: does not load"):
+        limb_spec(case(load=_limb("arm_1dof", file=str(broken), origin="o", insertion="i")), "direct")
+    same = _write(tmp_path, ARM.replace('<site name="i" pos="0.04 0 0"/>', '<site name="i" pos="0 0 0.3"/>'))
+    with pytest.raises(SceneError, match=r"has zero length in the rest pose"):
+        limb_spec(case(load=_limb("arm_1dof", file=same, origin="o", insertion="i")), "direct")
+
+
+def test_limb_scene_through_the_cli_has_the_paper_schema(tmp_path):
+    from famsim.runner import run_scene
+
+    scene = load_scene(scene_path("arm_1dof.yaml"))
+    c = with_overrides(scene.case("sine_pi_ff"), sim={"duration": 0.5})
+    summary = run_scene(scene, tmp_path / "out", [c], figures=False)
+    (entry,) = summary["cases"]
+    assert entry["load"]["type"] == "mjcf" and entry["load"]["file"].endswith("arm_1dof.xml")
+    assert {"nrmse", "delay_ms", "max_abs_err_m"} <= set(entry["emulation"])
+    assert "x_ss" in entry["desired"] and "x_ss" in entry["actual"]
+
+
+def test_recorded_pressure_profile_is_interpolated(tmp_path):
+    from famsim.inputs import pressure_at
+    from famsim.scene import PressureConfig
+
+    csv = tmp_path / "p.csv"
+    csv.write_text("t,P\n0,0\n1,100000\n2,50000\n")
+    cfg = PressureConfig(type="profile", file=str(csv))
+    assert [pressure_at(cfg, t) for t in (0.5, 1.0, 1.5, 5.0)] == [50000.0, 100000.0, 75000.0, 50000.0]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,P\n0,0\n0,1\n")
+    with pytest.raises(SceneError, match="t must increase"):
+        Simulation(case(pressure={"type": "profile", "file": str(bad)}))
