@@ -1,6 +1,7 @@
 """Limb MJCF loads: shipped models, FAM path placement, emulation vs. direct coupling, errors."""
 
 import textwrap
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -14,7 +15,12 @@ from famsim.scene import SceneError, load_scene, with_overrides
 from famsim.sim import Simulation
 
 LOADS = data_root() / "mjcf" / "loads"
-LIMB_SCENES = ("arm_1dof", "arm_2dof", "knee_seated", "msd_mjcf")
+LIMB_SCENES = ("arm_1dof", "arm_2dof", "knee_seated", "msd_mjcf", "mini_cheetah_knee")
+
+
+def test_every_shipped_load_file_has_a_scene():
+    used = {Path(c.load.file).name for s in LIMB_SCENES for c in load_scene(scene_path(f"{s}.yaml")).cases}
+    assert used == {p.name for p in LOADS.glob("*.xml")}
 
 
 def _limb(name, **load):
