@@ -89,6 +89,11 @@ def test_pickers_switch_scene_and_case(view):
     assert _wait(lambda: view.sim.case.name == "m7_z2" and view.g_m.value == 7.0)
     view.g_scene.value = "paper_table2"
     assert _wait(lambda: view.sim.case.name == "m5_z25" and view.g_zeta_in.value == 25.0)
+    view.g_scene.value = "arm_1dof"  # a limb: the 3D scene is rebuilt around it
+    assert _wait(lambda: view.sim.case.load.type == "mjcf")
+    m = view.rig_scene.model
+    assert "load/forearm" in {m.body(i).name for i in range(m.nbody)}
+    assert _wait(lambda: view.sim.time > 0.1 and view.g_status.value.startswith("playing"))
 
 
 def test_record_and_replay(tmp_path):

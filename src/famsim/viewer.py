@@ -38,6 +38,11 @@ PLOT_WINDOW_S = 3.0
 SPEEDS = (0.1, 0.25, 0.5, 1.0)
 
 
+def _display_key(case: CaseConfig) -> tuple:
+    """What the 3D scene is built from: a case differing here needs a new display model."""
+    return case.load.type, case.load.file, case.fam.L0, case.fam.r0
+
+
 class RigScene:
     """The 3D part of the page: poses the display model from one recorded row."""
 
@@ -177,7 +182,7 @@ class LiveView:
             self.g_nrmse = gui.add_text("NRMSE so far (%)", "-", disabled=True)
             self.g_zeta = gui.add_text("zeta_app act / des / lin", "-", disabled=True)
         self.plots = Plots(gui)
-        with gui.add_folder("Load (at reset)", expand_by_default=False):
+        with gui.add_folder("Mass-spring-damper load (at reset)", expand_by_default=False):
             self.g_m = gui.add_slider("m (kg)", 1.0, 20.0, 0.1, 5.0)
             self.g_k = gui.add_slider("k (N/m)", 0.0, 1000.0, 5.0, 125.0)
             self.g_zeta_in = gui.add_slider("zeta", 0.0, 30.0, 0.1, 1.0)
@@ -233,6 +238,9 @@ class LiveView:
 
     def _load(self, case: CaseConfig) -> None:
         """Make ``case`` current: GUI values from it, a fresh Simulation from the GUI values."""
+        if _display_key(case) != _display_key(self.rig_scene.case):  # another load: redraw all
+            self.server.scene.reset()
+            self.rig_scene = RigScene(self.server, case)
         self._case = case
         self.g_m.value, self.g_k.value, self.g_zeta_in.value = case.load.m, case.load.k, case.load.zeta
         self.g_ptype.value, self.g_p.value = case.pressure.type, case.pressure.value / 1e3
