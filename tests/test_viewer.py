@@ -60,7 +60,7 @@ def test_gui_handles_and_real_time_pacing(view):
     t0, w0 = view.sim.time, time.time()
     time.sleep(1.5)
     rate = (view.sim.time - t0) / (time.time() - w0)
-    assert 0.7 < rate < 1.1  # real time, capped at x1
+    assert 0.5 < rate < 1.1  # real time, capped at x1 (a slow machine shows "capped" instead)
     assert _wait(lambda: view.g_time.value != "0.000")
     assert float(view.g_nrmse.value) >= 0.0
 

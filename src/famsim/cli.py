@@ -92,11 +92,11 @@ def cmd_view(args: argparse.Namespace) -> int:
         case = scene.case(args.case).name if args.case else None
     from famsim.viewer import LiveView
 
-    view = LiveView(scene, case, host=args.host, port=args.port, replay=replay).start()
-    print(f"famsim view: http://{args.host}:{view.port}  (Ctrl-C to stop)", flush=True)
-    stop = threading.Event()
+    stop = threading.Event()  # handlers first: a signal right after the URL line must stop cleanly
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    view = LiveView(scene, case, host=args.host, port=args.port, replay=replay).start()
+    print(f"famsim view: http://{args.host}:{view.port}  (Ctrl-C to stop)", flush=True)
     try:
         while not stop.wait(0.5):
             pass
