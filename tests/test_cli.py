@@ -70,3 +70,9 @@ def test_a_failing_case_leaves_no_output_folder(tmp_path):
     assert r.returncode == 1
     assert "the emulation is unstable" in r.stderr and "Traceback" not in r.stderr
     assert list(tmp_path.iterdir()) == [scene]
+
+
+def test_shipped_scenes_are_found_from_any_folder(tmp_path):
+    r = famsim("run", "scenes/arm_1dof.yaml", "--case", "step_pi_ff", "--out", tmp_path / "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "step_pi_ff" in r.stdout and (tmp_path / "o" / "summary.json").is_file()

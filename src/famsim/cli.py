@@ -17,11 +17,25 @@ from pathlib import Path
 # MuJoCo chooses its offscreen GL backend at import: EGL works headless, on a CPU too (--video).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from famsim.paths import scene_path
+from famsim.paths import data_root, scene_path
 from famsim.scene import Scene, SceneError, load_scene, with_overrides
 from famsim.sim import DivergenceError
 
 DEFAULT_SCENE = "paper_table1.yaml"
+
+
+def _scene_file(arg: str | None) -> Path:
+    """A scene path as given, else the shipped one of that name (``scenes/arm_1dof.yaml`` or
+    ``arm_1dof.yaml`` work from any folder, installed editable or from a wheel)."""
+    if arg is None:
+        return scene_path(DEFAULT_SCENE)
+    path = Path(arg)
+    if path.is_file() or path.is_absolute():
+        return path
+    for candidate in (data_root() / path, data_root() / "scenes" / path):
+        if candidate.is_file():
+            return candidate
+    return path
 
 
 def _fmt(v, scale=1.0, spec=".2f") -> str:
@@ -45,7 +59,7 @@ def _row(e: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene or scene_path(DEFAULT_SCENE))
+    scene = load_scene(_scene_file(args.scene))
     cases = [scene.case(args.case)] if args.case else list(scene.cases)
     if args.controller:
         cases = [with_overrides(c, controller={"type": args.controller}) for c in cases]
@@ -88,7 +102,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         scene = Scene(name=f"replay {Path(args.replay).name}", cases=(replay["case"],), source=args.replay)
         case = None
     else:
-        scene = load_scene(args.scene or scene_path(DEFAULT_SCENE))
+        scene = load_scene(_scene_file(args.scene))
         case = scene.case(args.case).name if args.case else None
     from famsim.viewer import LiveView
 
@@ -108,7 +122,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from famsim.sweep import expand, parse_sets, run_sweep
 
-    scene = load_scene(args.scene)
+    scene = load_scene(_scene_file(args.scene))
     if args.case:
         scene = dataclasses.replace(scene, cases=(scene.case(args.case),))
     grid = {**scene.sweep, **parse_sets(args.set or [])}
