@@ -132,3 +132,13 @@ def test_recorded_pressure_profile_is_interpolated(tmp_path):
     bad.write_text("t,P\n0,0\n0,1\n")
     with pytest.raises(SceneError, match="t must increase"):
         Simulation(case(pressure={"type": "profile", "file": str(bad)}))
+
+
+def test_snapshot_restore_is_exact_with_a_limb_load():
+    sim = Simulation(case(ctrl="pi_ff", duration=0.5, load=_limb("arm_2dof")))
+    for _ in range(150):
+        sim.step()
+    snap = sim.snapshot()
+    first = [sim.step() for _ in range(150)]
+    sim.restore(snap)
+    np.testing.assert_array_equal(first, [sim.step() for _ in range(150)])
