@@ -27,16 +27,17 @@ import numpy as np
 from numba import carray, cfunc, types
 from numba.extending import intrinsic
 
-from famsim import fam, hydraulics as hy
+from famsim import bundle, fam, hydraulics as hy
 
 # Actuator kinds (actuator_user[:, 0]).
 KIND_FAM = 1.0
 KIND_CYLINDER = 2.0
 KIND_CYLINDER_REDUCED = 3.0
-NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS)
+KIND_FAM_MU = 4.0  # a FAM whose pressure is a state, fed by its motor unit's valve (famsim.bundle)
+NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS, bundle.N_PARAMS)
 
 # Activation states of the cylinder actuator: (psi_A, psi_B, spool, spool rate) or (spool, rate).
-ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2}
+ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2, KIND_FAM_MU: 1}
 
 _PROBE_XML = f"""
 <mujoco>
@@ -117,6 +118,7 @@ def _compiled():
     stribeck_relief, reduced_force = hy.stribeck_relief, hy.reduced_force
     spool_opening = hy.spool_opening
     fam_force, i_l0 = fam.fam_force, fam.L0
+    mu_pressure_rate = bundle.mu_pressure_rate
 
     @cfunc(_SIG)
     def act_dyn(m, d, i):
@@ -140,6 +142,11 @@ def _compiled():
         elif kind == 3.0:
             act_dot[i_ru] = act[i_rw]
             act_dot[i_rw] = spool_acceleration(act[i_ru], act[i_rw], u_cmd, p)
+        elif kind == 4.0:  # act = MU pressure, ctrl = its command
+            length = carray(_f64_at(dw[o_len]), (i + 1,))[i]
+            vel = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
+            l0 = p[i_l0]
+            act_dot[0] = mu_pressure_rate(act[0], u_cmd, (l0 - length) / l0, -vel / l0, p)
         return 0.0
 
     @cfunc(_SIG)
@@ -156,6 +163,9 @@ def _compiled():
             return -fam_force(pressure, (l0 - length) / l0, p)
         adr = carray(_i32_at(mw[o_adr]), (i + 1,))[i]
         act = carray(_f64_at(dw[o_act] + np.uint64(8 * adr)), (4,))
+        if kind == 4.0:  # FAM at its MU's pressure state
+            l0 = p[i_l0]
+            return -fam_force(max(act[0], 0.0), (l0 - length) / l0, p)
         v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
         if kind == 2.0:
             pa, pb, _, _ = chamber_pressures(length, act[i_psi_a], act[i_psi_b], p)

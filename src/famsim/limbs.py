@@ -14,7 +14,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from famsim.callbacks import KIND_FAM, NUSER, actuator_user
+from famsim.callbacks import NUSER
 from famsim.scene import CaseConfig, SceneError
 
 TENDON = "fam"
@@ -51,17 +51,24 @@ def limb_spec(case: CaseConfig, role: str) -> mujoco.MjSpec:
     tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     tendon.solref_limit = [0.002, 1.0]
     _place_origin(spec, case, path)
-    act = spec.add_actuator(name="fam" if role == "direct" else "load_force", target=TENDON,
-                            trntype=mujoco.mjtTrn.mjTRN_TENDON)
-    if role == "direct":
-        from famsim.rig import fam_vector
+    if role == "emulated":  # one force along the path: the load cell's, the bundle's sum
+        act = spec.add_actuator(name="load_force", target=TENDON, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        act.gainprm[0] = 1.0  # tendon force = ctrl
+        return spec
+    from famsim.rig import configure_fam_actuator, fam_names, mu_of_fams
 
-        act.gainprm[0] = 0.0
-        act.biastype = mujoco.mjtBias.mjBIAS_USER
-        act.userdata = actuator_user(KIND_FAM, fam_vector(case))
-        act.ctrlrange = [0.0, 1e6]
-    else:
-        act.gainprm[0] = 1.0  # tendon force = ctrl: the admittance controller's measured force
+    sites = [load.origin, *load.via, load.insertion] if not load.tendon else None
+    for name, mu in zip(fam_names(case), mu_of_fams(case), strict=True):
+        if name != TENDON:  # the bundle's other FAMs run in parallel along the same path
+            if sites is None:
+                raise _fail(path, f"tendon {load.tendon!r}", "a bundle on a limb needs origin and insertion sites")
+            twin = spec.add_tendon(name=name, range=[0.0, l0], width=0.5 * case.fam.r0)
+            twin.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            twin.solref_limit = [0.002, 1.0]
+            for site in sites:
+                twin.wrap_site(site)
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        configure_fam_actuator(act, case, mu)
     return spec
 
 

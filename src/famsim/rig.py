@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from famsim import fam, hydraulics as hy
-from famsim.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, NUSER,
-                              actuator_user)
+from famsim import bundle, fam, hydraulics as hy
+from famsim.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, KIND_FAM_MU,
+                              NUSER, actuator_user)
 from famsim.paths import mjcf_path
 from famsim.scene import CaseConfig
 
@@ -42,16 +42,63 @@ def cylinder_vector(case: CaseConfig) -> np.ndarray:
     return p
 
 
-def _configure_fam(spec: mujoco.MjSpec, case: CaseConfig) -> None:
-    """FAM tendon rope limit and actuator; the anchor sits L0 above the clevis at x = 0."""
-    spec.nuser_actuator = NUSER
-    spec.tendon("fam").range = [0.0, case.fam.L0]
-    spec.tendon("fam").width = case.fam.r0
-    act = spec.actuator("fam")
-    act.userdata = actuator_user(KIND_FAM, fam_vector(case))
+def fam_names(case: CaseConfig) -> list[str]:
+    """Tendon (and actuator) names of the bundle's FAMs: fam, fam_1, fam_2, ..."""
+    return ["fam"] + [f"fam_{k}" for k in range(1, case.bundle.n_fams)]
+
+
+def mu_of_fams(case: CaseConfig) -> list[int]:
+    """The motor unit of each FAM, in :func:`fam_names` order."""
+    return [j for j, n in enumerate(case.bundle.mu_fams or (1,)) for _ in range(n)]
+
+
+def configure_fam_actuator(act, case: CaseConfig, mu: int) -> None:
+    """A FAM's actuator: ctrl = pressure (instant MUs) or the MU's pressure command, the
+    pressure then being the actuator's state, fed by the MU's valve (famsim.bundle)."""
+    b = case.bundle
+    act.gainprm[0] = 0.0
+    act.biastype = mujoco.mjtBias.mjBIAS_USER
     act.ctrlrange = [0.0, 1e6]
+    if b.mu_pressure == "instant":
+        act.userdata = actuator_user(KIND_FAM, fam_vector(case))
+        return
+    n = (b.mu_fams or (1,))[mu]
+    share = bundle.mu_fam_params(fam_vector(case), case.fam.r0, b.bulk_modulus, b.dead_volume / n,
+                                 b.valve_flow / n / math.sqrt(b.supply_pressure), b.supply_pressure,
+                                 b.tank_pressure, b.pressure_band)
+    act.userdata = actuator_user(KIND_FAM_MU, share)
+    act.dyntype = mujoco.mjtDyn.mjDYN_USER
+    act.actdim = ACTDIM[KIND_FAM_MU]
+
+
+def _configure_fam(spec: mujoco.MjSpec, case: CaseConfig) -> None:
+    """The bundle's FAM tendons (rope-limited at L0) between sites fam_anchor and fam_clevis,
+    on a ring of 18 mm when there are several, and their actuators."""
+    spec.nuser_actuator = NUSER
     spec.option.timestep = case.sim.timestep
     spec.option.gravity = [0.0, 0.0, -case.sim.gravity]
+    names, mus = fam_names(case), mu_of_fams(case)
+    top, bottom = spec.site("fam_anchor"), spec.site("fam_clevis")
+    centres = [np.array(top.pos), np.array(bottom.pos)]
+    for k, (name, mu) in enumerate(zip(names, mus, strict=True)):
+        # Several FAMs stand on a ring of 18 mm around the rod axis; one stays on it.
+        angle = 2 * math.pi * k / len(names)
+        offset = 0.018 * np.array([math.cos(angle), math.sin(angle), 0.0]) if len(names) > 1 else 0.0
+        if k == 0:
+            tendon, act = spec.tendon("fam"), spec.actuator("fam")
+            top.pos, bottom.pos = centres[0] + offset, centres[1] + offset
+        else:
+            tendon = spec.add_tendon(name=name)
+            for site, centre in zip((top, bottom), centres, strict=True):
+                end = site.parent.add_site(name=f"{site.name}_{k}", pos=list(centre + offset))
+                tendon.wrap_site(end.name)
+            tendon.solref_limit = [0.002, 1.0]
+            tendon.rgba = [0.15, 0.15, 0.15, 1.0]
+            act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        tendon.range = [0.0, case.fam.L0]
+        tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        tendon.width = case.fam.r0
+        configure_fam_actuator(act, case, mu)
 
 
 def _world_z(spec: mujoco.MjSpec, site: str) -> float:
@@ -123,7 +170,8 @@ class RigIndex:
     """Addresses in the rig model that the simulation reads every tick."""
 
     cylinder: int
-    fam: int
+    fam: int  # the first FAM
+    fams: tuple[int, ...]  # every FAM of the bundle, in famsim.rig.fam_names order
     act_adr: int
     qpos: int
     qvel: int
@@ -137,6 +185,13 @@ class RigIndex:
         sensor = m.sensor("load_cell")
         # The force sensor reports the force on the clevis from the load cell in the sensor
         # frame (z up); the FAM's tension pulls the clevis up, so the cell holds it down.
-        return cls(cylinder=cyl, fam=m.actuator("fam").id, act_adr=int(m.actuator_actadr[cyl]),
+        return cls(cylinder=cyl, fam=m.actuator("fam").id, fams=cls.of_fams(m), act_adr=int(m.actuator_actadr[cyl]),
                    qpos=int(joint.qposadr[0]), qvel=int(joint.dofadr[0]),
                    force_sensor=int(sensor.adr[0]) + 2, force_axis_sign=-1.0)
+
+
+    @staticmethod
+    def of_fams(m: mujoco.MjModel) -> tuple[int, ...]:
+        """Actuator ids of the bundle's FAMs (fam, fam_1, ...) in a rig or a direct model."""
+        names = [m.actuator(i).name for i in range(m.nu)]
+        return tuple(i for i, n in enumerate(names) if n == "fam" or n.startswith("fam_"))

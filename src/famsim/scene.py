@@ -46,6 +46,31 @@ def _range_text(meta: dict) -> str:
 
 
 @dataclass(frozen=True)
+class BundleConfig:
+    """A variable-recruitment bundle: FAMs in parallel, grouped into motor units (MUs).
+
+    ``mu_fams`` lists the FAMs of each MU, smallest first (e.g. [2, 2, 2]); empty is the single
+    FAM of the paper. ``mu_pressure`` is ``instant`` (each MU at its commanded pressure) or
+    ``hydraulic``: each MU fed by its own proportional valve from its supply, through its hose,
+    against the oil's (and bladder's) compliance and the FAMs' volume change (estimates).
+    """
+
+    mu_fams: tuple[int, ...] = ()
+    mu_pressure: Literal["instant", "hydraulic"] = "instant"
+    supply_pressure: float = num(700e3, 1e3, 1e7, doc="MU supply, Pa gauge (7 bar, the fits' range)")
+    tank_pressure: float = num(0.0, 0.0, 1e6, doc="Pa gauge")
+    bulk_modulus: float = num(5e7, 1e5, 1e10, doc="effective E of oil + bladder + hose, Pa (estimate)")
+    dead_volume: float = num(5e-6, 0.0, 1e-3, doc="hose volume per MU, m^3 (estimate)")
+    valve_flow: float = num(3.3e-5, 0.0, 1e-2, lo_open=True,
+                            doc="MU valve flow at full opening and full supply drop, m^3/s (~2 L/min)")
+    pressure_band: float = num(50e3, 1.0, 1e7, doc="proportional band of the MU valve, Pa")
+
+    @property
+    def n_fams(self) -> int:
+        return sum(self.mu_fams) or 1
+
+
+@dataclass(frozen=True)
 class FamConfig:
     """One FAM (seed Table 1; Meller 2014 latex fits, eq. 13-15)."""
 
@@ -182,6 +207,7 @@ class CaseConfig:
     name: str = "case"
     load: LoadConfig = field(default_factory=LoadConfig)
     fam: FamConfig = field(default_factory=FamConfig)
+    bundle: BundleConfig = field(default_factory=BundleConfig)
     cylinder: CylinderConfig = field(default_factory=CylinderConfig)
     valve: ValveConfig = field(default_factory=ValveConfig)
     friction: FrictionConfig = field(default_factory=FrictionConfig)
@@ -307,6 +333,10 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
             raise SceneError(source, f"{key}.load", "name the FAM's origin and insertion sites, or a tendon")
         if not Path(load.file).is_file():
             raise SceneError(source, f"{key}.load.file", f"{load.file}: no such MJCF file")
+    if any(n < 1 for n in case.bundle.mu_fams):
+        raise SceneError(source, f"{key}.bundle.mu_fams", "each MU needs at least one FAM")
+    if case.bundle.n_fams > 12:
+        raise SceneError(source, f"{key}.bundle.mu_fams", "at most 12 FAMs in a bundle")
     if case.pressure.type == "profile":
         from famsim.inputs import load_profile
 

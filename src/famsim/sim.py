@@ -88,7 +88,7 @@ class Simulation:
         else:
             self.load = MassSpringDamper(case.load.m, case.load.k, case.load.c, g, self.dt)
             self._direct_rest = self.direct_model.qpos0.copy()
-        self._direct_fam = self.direct_model.actuator("fam").id
+        self._direct_fams = RigIndex.of_fams(self.direct_model)
         self._direct_tendon = self.direct_model.tendon("fam").id
         self.controller = PositionController(case.controller, self.cyl, self.dt)
         s = case.sensors
@@ -205,8 +205,9 @@ class Simulation:
     # h/2, against 0.03 % when read fresh). This order reads it fresh at no extra forward pass.
 
     def _measure(self) -> None:
-        i = self.idx
-        self._ctrl[i.fam] = self.pressure[self.tick]
+        i, p = self.idx, self.pressure[self.tick]
+        for a in i.fams:  # every MU follows the pressure input together (no recruitment)
+            self._ctrl[a] = p
         mujoco.mj_forward(self.rig_model, self.rig)
         self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * self._sensordata[i.force_sensor])
 
@@ -222,7 +223,9 @@ class Simulation:
             mujoco.mj_step(m, d, self.substeps - 1)
 
     def _tick_direct(self) -> None:
-        self.direct.ctrl[self._direct_fam] = self.pressure[self.tick]
+        ctrl, p = self.direct.ctrl, self.pressure[self.tick]
+        for a in self._direct_fams:
+            ctrl[a] = p
         mujoco.mj_step(self.direct_model, self.direct, self.substeps)
 
     def x_des(self) -> float:

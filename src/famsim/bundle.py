@@ -1,0 +1,72 @@
+"""Variable-recruitment FAM bundles: FAM volume and the hydraulic pressure dynamics of a motor
+unit (MU) fed by its own valve (design.md 10; seed Sec. 1.2).
+
+Pure functions in SI units, numba-compiled for the MuJoCo callbacks. A bundle is N FAMs in
+parallel, grouped into MUs; all FAMs of an MU share its pressure. In the simulation each FAM
+carries the MU's pressure as its own actuator state with its share of the MU's valve flow and
+hose volume, so the FAMs of one MU evolve identically.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from famsim import fam
+
+# Layout of an MU-fed FAM's parameter vector: the FAM's own (famsim.fam) then these.
+E_MU, V_DEAD, C_MU, P_SUPPLY, P_TANK, P_BAND, R0 = range(fam.N_PARAMS, fam.N_PARAMS + 7)
+N_PARAMS = fam.N_PARAMS + 7
+
+
+@njit(cache=True)
+def fam_volume(eps: float, l0: float, r0: float, theta0: float) -> float:
+    """Inner volume of an ideal McKibben FAM at contraction eps (m^3), braid length constant.
+
+    With fibres of length b = L0 / cos(theta0): L = L0 (1 - eps) = b cos(theta) and the diameter
+    goes with sin(theta), so V = pi r0^2 L0 (1 - eps) sin^2(theta) / sin^2(theta0).
+    """
+    cos_t = (1.0 - eps) * math.cos(theta0)
+    sin2 = 1.0 - cos_t * cos_t
+    return math.pi * r0 * r0 * l0 * (1.0 - eps) * sin2 / math.sin(theta0) ** 2
+
+
+@njit(cache=True)
+def fam_volume_rate(eps: float, eps_rate: float, l0: float, r0: float, theta0: float) -> float:
+    """dV/dt = dV/deps * eps' (m^3/s), from :func:`fam_volume`."""
+    c0 = math.cos(theta0)
+    c = (1.0 - eps) * c0
+    # V = k (1 - eps)(1 - c^2), dc/deps = -c0: dV/deps = k (-(1 - c^2) + (1 - eps) 2 c c0)
+    k = math.pi * r0 * r0 * l0 / math.sin(theta0) ** 2
+    return k * (-(1.0 - c * c) + (1.0 - eps) * 2.0 * c * c0) * eps_rate
+
+
+@njit(cache=True)
+def mu_valve_flow(p: float, p_cmd: float, prm) -> float:
+    """Flow into one FAM's share of its MU (m^3/s): a proportional pressure valve.
+
+    Opening u = clip((P_cmd - P) / P_band, -1, 1); metering in from the supply for u > 0,
+    out to tank for u < 0, Q = c u sqrt(|dp|) with the signed root of the drop.
+    """
+    u = min(max((p_cmd - p) / prm[P_BAND], -1.0), 1.0)
+    if u >= 0.0:
+        dp = prm[P_SUPPLY] - p
+    else:
+        dp = p - prm[P_TANK]
+    return prm[C_MU] * u * math.copysign(math.sqrt(abs(dp)), dp)
+
+
+@njit(cache=True)
+def mu_pressure_rate(p: float, p_cmd: float, eps: float, eps_rate: float, prm) -> float:
+    """P' = E / (V_FAM + V_dead) (Q - dV_FAM/dt): the MU pressure ODE per FAM share."""
+    v = fam_volume(eps, prm[fam.L0], prm[R0], prm[fam.THETA0]) + prm[V_DEAD]
+    dv = fam_volume_rate(eps, eps_rate, prm[fam.L0], prm[R0], prm[fam.THETA0])
+    return prm[E_MU] / v * (mu_valve_flow(p, p_cmd, prm) - dv)
+
+
+def mu_fam_params(fam_prm: np.ndarray, r0: float, bulk_modulus: float, dead_volume: float,
+                  valve_coeff: float, supply: float, tank: float, band: float) -> np.ndarray:
+    """Pack one FAM's share of an MU: its FAM parameters, then the MU's fluid and valve."""
+    return np.concatenate([fam_prm, [bulk_modulus, dead_volume, valve_coeff, supply, tank, band, r0]])
