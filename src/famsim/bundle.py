@@ -59,11 +59,28 @@ def mu_valve_flow(p: float, p_cmd: float, prm) -> float:
 
 
 @njit(cache=True)
-def mu_pressure_rate(p: float, p_cmd: float, eps: float, eps_rate: float, prm) -> float:
-    """P' = E / (V_FAM + V_dead) (Q - dV_FAM/dt): the MU pressure ODE per FAM share."""
-    v = fam_volume(eps, prm[fam.L0], prm[R0], prm[fam.THETA0]) + prm[V_DEAD]
-    dv = fam_volume_rate(eps, eps_rate, prm[fam.L0], prm[R0], prm[fam.THETA0])
-    return prm[E_MU] / v * (mu_valve_flow(p, p_cmd, prm) - dv)
+def mu_volume(eps: float, prm) -> float:
+    """One FAM's share of its MU's fluid volume: the FAM plus its share of the hose (m^3)."""
+    return fam_volume(eps, prm[fam.L0], prm[R0], prm[fam.THETA0]) + prm[V_DEAD]
+
+
+@njit(cache=True)
+def mu_pressure(psi: float, eps: float, prm) -> float:
+    """MU pressure from its state psi = P / E + ln(V(eps) / V(0)), clipped at tank pressure.
+
+    The change of variables of famsim.hydraulics: P' = E / V (Q - V') becomes psi' = Q / V,
+    so the stiff coupling of pressure and contraction (through V(eps)) is a position-dependent
+    force that MuJoCo's semi-implicit Euler integrates stably (integrating P itself explicitly
+    is forward Euler on that oscillator, which grows). Below tank pressure psi holds the void.
+    """
+    p = prm[E_MU] * (psi - math.log(mu_volume(eps, prm) / mu_volume(0.0, prm)))
+    return max(p, prm[P_TANK])
+
+
+@njit(cache=True)
+def mu_psi_rate(psi: float, p_cmd: float, eps: float, prm) -> float:
+    """psi' = Q / V: the MU pressure ODE per FAM share (exact for P' = E / V (Q - dV/dt))."""
+    return mu_valve_flow(mu_pressure(psi, eps, prm), p_cmd, prm) / mu_volume(eps, prm)
 
 
 def mu_fam_params(fam_prm: np.ndarray, r0: float, bulk_modulus: float, dead_volume: float,

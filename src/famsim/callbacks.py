@@ -118,7 +118,7 @@ def _compiled():
     stribeck_relief, reduced_force = hy.stribeck_relief, hy.reduced_force
     spool_opening = hy.spool_opening
     fam_force, i_l0 = fam.fam_force, fam.L0
-    mu_pressure_rate = bundle.mu_pressure_rate
+    mu_psi_rate, mu_pressure = bundle.mu_psi_rate, bundle.mu_pressure
 
     @cfunc(_SIG)
     def act_dyn(m, d, i):
@@ -142,11 +142,10 @@ def _compiled():
         elif kind == 3.0:
             act_dot[i_ru] = act[i_rw]
             act_dot[i_rw] = spool_acceleration(act[i_ru], act[i_rw], u_cmd, p)
-        elif kind == 4.0:  # act = MU pressure, ctrl = its command
-            length = carray(_f64_at(dw[o_len]), (i + 1,))[i]
-            vel = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
+        elif kind == 4.0:  # act = MU psi, ctrl = the MU's pressure command; MuJoCo takes
+            length = carray(_f64_at(dw[o_len]), (i + 1,))[i]  # a scalar act_dot as the return
             l0 = p[i_l0]
-            act_dot[0] = mu_pressure_rate(act[0], u_cmd, (l0 - length) / l0, -vel / l0, p)
+            return mu_psi_rate(act[0], u_cmd, (l0 - length) / l0, p)
         return 0.0
 
     @cfunc(_SIG)
@@ -165,7 +164,8 @@ def _compiled():
         act = carray(_f64_at(dw[o_act] + np.uint64(8 * adr)), (4,))
         if kind == 4.0:  # FAM at its MU's pressure state
             l0 = p[i_l0]
-            return -fam_force(max(act[0], 0.0), (l0 - length) / l0, p)
+            eps = (l0 - length) / l0
+            return -fam_force(mu_pressure(act[0], eps, p), eps, p)
         v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
         if kind == 2.0:
             pa, pb, _, _ = chamber_pressures(length, act[i_psi_a], act[i_psi_b], p)

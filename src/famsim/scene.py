@@ -61,9 +61,10 @@ class BundleConfig:
     tank_pressure: float = num(0.0, 0.0, 1e6, doc="Pa gauge")
     bulk_modulus: float = num(5e7, 1e5, 1e10, doc="effective E of oil + bladder + hose, Pa (estimate)")
     dead_volume: float = num(5e-6, 0.0, 1e-3, doc="hose volume per MU, m^3 (estimate)")
-    valve_flow: float = num(3.3e-5, 0.0, 1e-2, lo_open=True,
-                            doc="MU valve flow at full opening and full supply drop, m^3/s (~2 L/min)")
-    pressure_band: float = num(50e3, 1.0, 1e7, doc="proportional band of the MU valve, Pa")
+    valve_flow: float = num(4.7e-4, 0.0, 1e-2, lo_open=True,
+                            doc="MU valve flow at full opening and full supply drop, m^3/s (a G761, "
+                                "63 L/min at 35 bar, at 7 bar: 28 L/min)")
+    pressure_band: float = num(200e3, 1.0, 1e7, doc="proportional band of the MU valve, Pa (estimate)")
 
     @property
     def n_fams(self) -> int:
@@ -335,6 +336,12 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
             raise SceneError(source, f"{key}.load.file", f"{load.file}: no such MJCF file")
     if any(n < 1 for n in case.bundle.mu_fams):
         raise SceneError(source, f"{key}.bundle.mu_fams", "each MU needs at least one FAM")
+    if case.bundle.mu_pressure == "hydraulic":
+        h_mu = _stable_mu_step(case)
+        if case.sim.timestep >= h_mu:
+            raise SceneError(source, f"{key}.sim.timestep",
+                             f"{case.sim.timestep:g} s is past the stability limit of the MU valves' "
+                             f"pressure loop; allowed: < {h_mu:.3g} s (or a wider bundle.pressure_band)")
     if case.bundle.n_fams > 12:
         raise SceneError(source, f"{key}.bundle.mu_fams", "at most 12 FAMs in a bundle")
     if case.pressure.type == "profile":
@@ -397,6 +404,20 @@ def _resolve_files(case: CaseConfig, source: str) -> CaseConfig:
                 case = with_overrides(case, **{section: {"file": str((base / name).resolve())}})
                 break
     return case
+
+
+def _stable_mu_step(case: CaseConfig) -> float:
+    """Largest stable step of the MU pressure servo: h * E / V c sqrt(P_S) / P_band < 2, at the
+    smallest volume (FAM at rest plus its hose share)."""
+    import math as _m
+
+    from famsim import bundle as bd
+
+    b, f = case.bundle, case.fam
+    n_max = max(b.mu_fams or (1,))
+    v = bd.fam_volume(0.0, f.L0, f.r0, _m.radians(f.theta0_deg)) + b.dead_volume / n_max
+    c = b.valve_flow / n_max / _m.sqrt(b.supply_pressure)
+    return 2.0 * b.pressure_band * v / (b.bulk_modulus * c * _m.sqrt(b.supply_pressure))
 
 
 def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene") -> Scene:
