@@ -107,3 +107,70 @@ def test_an_unstable_mu_valve_loop_is_refused_up_front():
 
     with pytest.raises(SceneError, match=r"stability limit of the MU valves' pressure loop"):
         Simulation(case(bundle={"mu_fams": [1], "mu_pressure": "hydraulic", "pressure_band": 1e3}))
+
+
+def _task_case(recruitment, duration=2.0, **task):
+    from famsim.paths import data_root
+
+    return case(ctrl="pi_ff", duration=duration,
+                load={"type": "mjcf", "file": str(data_root() / "mjcf" / "loads" / "arm_1dof.xml"),
+                      "origin": "fam_origin", "insertion": "fam_insertion"},
+                bundle={"mu_fams": [2, 2, 2], "mu_pressure": "hydraulic", "recruitment": recruitment},
+                task={"type": "sine", "joint": "elbow", "offset_deg": 10.0, "amplitude_deg": 8.0, **task})
+
+
+def test_energy_balances_within_1_percent():
+    """Supplied = throttled + exhausted + stored + fluid work on the FAMs (= mechanical work +
+    the kappa-model's mismatch), each integrated by MuJoCo beside the MU pressures."""
+    rec = Simulation(_task_case("orderly")).run()
+    for e in (*rec.energy["mus"], rec.energy["bundle"]):
+        if e["supplied"] > 1e-6:
+            assert abs(e["residual"]) < 0.01 * e["supplied"]
+    b = rec.energy["bundle"]
+    assert b["supplied"] > b["throttling"] > 0 and 0 < b["mech_work_positive"] < b["fluid_work"] + b["exhaust"]
+    assert b["mismatch"] == pytest.approx(b["fluid_work"] - b["mech_work"])
+
+
+def test_orderly_recruitment_saves_energy_at_low_load():
+    """A light task needs one MU near supply pressure instead of three throttled ones."""
+    every = Simulation(_task_case("all")).run()
+    orderly = Simulation(_task_case("orderly")).run()
+    assert np.all(every.active_mus == 3)
+    assert np.mean(orderly.active_mus) < 1.5
+    assert orderly.energy["bundle"]["efficiency"] > 2 * every.energy["bundle"]["efficiency"]
+    assert orderly.energy["bundle"]["supplied"] < 0.6 * every.energy["bundle"]["supplied"]
+
+
+def test_orderly_recruits_the_next_mu_when_the_active_ones_saturate():
+    from famsim.recruitment import Orderly, pressure_for
+
+    prm = fam_vector(case())
+    rec = Orderly([1, 2, 3], prm, 700e3)
+    one_mu_max = fam.fam_force(700e3, 0.02, prm)
+    assert rec.commands(0.5 * one_mu_max, 0.02)[1:] == [0.0, 0.0] and rec.active == 1
+    cmds = rec.commands(2.0 * one_mu_max, 0.02)  # beyond one MU: two (1 + 2 FAMs) share it
+    assert rec.active == 2 and cmds[2] == 0.0
+    assert cmds[0] == cmds[1] == pytest.approx(pressure_for(2.0 * one_mu_max, 3, 0.02, prm, 700e3))
+    rec.commands(0.8 * one_mu_max, 0.02)  # hysteresis: one MU would need > 0.7 P_S, stay at two
+    assert rec.active == 2
+    rec.commands(0.3 * one_mu_max, 0.02)
+    assert rec.active == 1
+
+
+class HalfAndHalf:
+    """A user's recruitment controller (here it simply delegates to the built-in one)."""
+
+    def __init__(self, mu_fams, prm, supply):
+        from famsim.recruitment import AllTogether
+
+        self.inner, self.active = AllTogether(mu_fams, prm, supply), len(mu_fams)
+
+    def commands(self, force, eps):
+        return self.inner.commands(force, eps)
+
+
+def test_a_user_recruitment_class_plugs_in():
+    rec = Simulation(_task_case("test_bundle:HalfAndHalf", duration=0.5)).run()
+    assert np.all(rec.active_mus == 3)
+    ref = Simulation(_task_case("all", duration=0.5)).run()
+    np.testing.assert_array_equal(rec.data, ref.data)

@@ -206,3 +206,16 @@ def test_limb_scene_shows_the_limb_beside_the_rig():
         assert _wait(lambda: abs(d.qpos[elbow]) > 1e-3)  # the emulated forearm swings in the view
     finally:
         v.close()
+
+
+def test_bundle_scene_colours_the_mus_and_plots_recruitment():
+    v = LiveView(load_scene(scene_path("recruitment_arm.yaml")), "orderly_sine", port=0).start()
+    try:
+        assert _wait(lambda: v.sim.time > 0.5)
+        m = v.rig_scene.model
+        tendons = v.rig_scene.fam_tendons
+        assert len(tendons) == 6 and not v.rig_scene.bladder.visible
+        assert _wait(lambda: m.tendon_rgba[tendons[0], 3] == 1.0 and m.tendon_rgba[tendons[-1], 3] < 0.5)
+        assert _wait(lambda: len(v.plots.mu_t) > 2 and max(v.plots.mu_n) == 1.0)  # one MU recruited
+    finally:
+        v.close()

@@ -83,6 +83,35 @@ def mu_psi_rate(psi: float, p_cmd: float, eps: float, prm) -> float:
     return mu_valve_flow(mu_pressure(psi, eps, prm), p_cmd, prm) / mu_volume(eps, prm)
 
 
+# Activation state of an MU-fed FAM: psi, then its energy integrals (J), which MuJoCo integrates
+# with the same Euler step as psi: supplied P_S Q+, metered-in P Q+, exhausted P Q- (<= 0),
+# fluid work on the FAM P dV, mechanical work F v and its positive part.
+PSI, E_SUPPLY, E_IN, E_OUT, W_FLUID, W_MECH, W_MECH_POS = range(7)
+ACTDIM = 7
+
+
+@njit(cache=True)
+def mu_rates(psi: float, p_cmd: float, eps: float, eps_rate: float, prm, out) -> None:
+    """Write d/dt of the act state (see :data:`ACTDIM`) of one FAM's share of its MU into out."""
+    p = mu_pressure(psi, eps, prm)
+    q = mu_valve_flow(p, p_cmd, prm)
+    dv = fam_volume_rate(eps, eps_rate, prm[fam.L0], prm[R0], prm[fam.THETA0])
+    out[PSI] = q / mu_volume(eps, prm)
+    q_in = q if q > 0.0 else 0.0
+    out[E_SUPPLY] = prm[P_SUPPLY] * q_in
+    out[E_IN] = p * q_in
+    out[E_OUT] = p * (q - q_in)
+    out[W_FLUID] = p * dv
+    power = fam.fam_force(p, eps, prm) * prm[fam.L0] * eps_rate
+    out[W_MECH] = power
+    out[W_MECH_POS] = power if power > 0.0 else 0.0
+
+
+def stored_energy(p: float, eps: float, prm) -> float:
+    """Energy stored by compressing the MU share's fluid to p: V p^2 / (2 E) (J)."""
+    return float(mu_volume(eps, prm)) * p * p / (2.0 * prm[E_MU])
+
+
 def mu_fam_params(fam_prm: np.ndarray, r0: float, bulk_modulus: float, dead_volume: float,
                   valve_coeff: float, supply: float, tank: float, band: float) -> np.ndarray:
     """Pack one FAM's share of an MU: its FAM parameters, then the MU's fluid and valve."""

@@ -37,7 +37,7 @@ KIND_FAM_MU = 4.0  # a FAM whose pressure is a state, fed by its motor unit's va
 NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS, bundle.N_PARAMS)
 
 # Activation states of the cylinder actuator: (psi_A, psi_B, spool, spool rate) or (spool, rate).
-ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2, KIND_FAM_MU: 1}
+ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2, KIND_FAM_MU: bundle.ACTDIM}
 
 _PROBE_XML = f"""
 <mujoco>
@@ -118,7 +118,7 @@ def _compiled():
     stribeck_relief, reduced_force = hy.stribeck_relief, hy.reduced_force
     spool_opening = hy.spool_opening
     fam_force, i_l0 = fam.fam_force, fam.L0
-    mu_psi_rate, mu_pressure = bundle.mu_psi_rate, bundle.mu_pressure
+    mu_rates, mu_pressure = bundle.mu_rates, bundle.mu_pressure
 
     @cfunc(_SIG)
     def act_dyn(m, d, i):
@@ -142,10 +142,12 @@ def _compiled():
         elif kind == 3.0:
             act_dot[i_ru] = act[i_rw]
             act_dot[i_rw] = spool_acceleration(act[i_ru], act[i_rw], u_cmd, p)
-        elif kind == 4.0:  # act = MU psi, ctrl = the MU's pressure command; MuJoCo takes
-            length = carray(_f64_at(dw[o_len]), (i + 1,))[i]  # a scalar act_dot as the return
+        elif kind == 4.0:  # act = MU psi and energy integrals; ctrl = the MU's pressure command
+            length = carray(_f64_at(dw[o_len]), (i + 1,))[i]
+            vel = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
             l0 = p[i_l0]
-            return mu_psi_rate(act[0], u_cmd, (l0 - length) / l0, p)
+            rates = carray(_f64_at(dw[o_act_dot] + np.uint64(8 * adr)), (7,))
+            mu_rates(act[0], u_cmd, (l0 - length) / l0, -vel / l0, p, rates)
         return 0.0
 
     @cfunc(_SIG)

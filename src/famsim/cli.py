@@ -58,6 +58,20 @@ def _row(e: dict) -> str:
             f"{_fmt(em['nrmse'], 100):>8} {_fmt(em['delay_ms']):>9} {rtf:>6.1f}")
 
 
+def _task_row(e: dict) -> str:
+    """A second line for bundle tasks: tracking error, recruitment and energy."""
+    parts = []
+    if "task" in e:
+        t = e["task"]
+        parts.append(f"{t['recruitment']} recruitment: tracking RMS {t['tracking_rms_deg_actual']:.2f} deg "
+                     f"(desired {t['tracking_rms_deg_desired']:.2f}), mean active MUs {t['mean_active_mus']:.2f}")
+    if "energy" in e:
+        b = e["energy"]["bundle"]
+        parts.append(f"supplied {b['supplied']:.2f} J, throttled {b['throttling']:.2f} J, mechanical "
+                     f"{b['mech_work_positive']:.3f} J, efficiency {100 * b['efficiency']:.2f} %")
+    return ("\n" + " " * 11 + "; ".join(parts)) if parts else ""
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(_scene_file(args.scene))
     cases = [scene.case(args.case)] if args.case else list(scene.cases)
@@ -69,7 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"famsim: {scene.name} ({len(cases)} case{'s' * (len(cases) != 1)}) -> {out}/")
     print(_HEADER)
     t0 = time.perf_counter()
-    run_scene(scene, out, cases, on_case=lambda e: print(_row(e), flush=True),
+    run_scene(scene, out, cases, on_case=lambda e: print(_row(e) + _task_row(e), flush=True),
               record=args.record or bool(args.video))
     extra = f", {len(cases)} recordings (.npz)" if args.record else ""
     print(f"wrote {out}/summary.json, {len(cases)} CSV + PNG, overview.png{extra} "

@@ -61,3 +61,38 @@ def overview_figure(items: Sequence[tuple[str, Record, float]], scene: str, path
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def bundle_figure(rec: Record, title: str, energy: dict | None, path: Path) -> None:
+    """A bundle's motor units: their pressures, how many are recruited, and where the energy went."""
+    t = rec["t"]
+    rows = 3 if energy else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(7, 2.4 * rows + 0.6))
+    ax = axes[0]
+    for j in range(rec.mu_pressure.shape[1]):
+        ax.plot(t, 1e-3 * rec.mu_pressure[:, j], lw=1.2, label=f"MU {j + 1}")
+    ax.set_ylabel("MU pressure (kPa)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, ncol=3)
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    if rec.active_mus is not None:
+        ax.step(t, rec.active_mus, where="post", color="k")
+        ax.set_ylabel("MUs recruited")
+    else:
+        ax.plot(t, 1e3 * rec["x_act"], color="tab:red")
+        ax.set_ylabel("x_act (mm)")
+    ax.set_xlabel("t (s)")
+    ax.grid(alpha=0.3)
+    if energy:
+        ax = axes[2]
+        b = energy["bundle"]
+        keys = ("supplied", "throttling", "exhaust", "mismatch", "mech_work_positive")
+        ax.bar([k.replace("_", " ") for k in keys], [b[k] for k in keys],
+               color=["0.3", "tab:orange", "tab:purple", "tab:gray", "tab:green"])
+        ax.set_ylabel("energy (J)")
+        ax.set_title(f"efficiency {100 * b['efficiency']:.1f} % (positive mechanical work / supplied)",
+                     fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

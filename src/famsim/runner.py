@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from famsim.analysis import delay_s, emulation_metrics, linearized, response_metrics
-from famsim.plots import case_figure, overview_figure
+from famsim.plots import bundle_figure, case_figure, overview_figure
 from famsim.scene import CaseConfig, Scene
 from famsim.sim import COLUMNS, Record, Simulation
 
@@ -38,10 +38,35 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
         # How far the piston lags the emulated load it is told to follow (position loop alone).
         "tracking_delay_ms": 1e3 * delay_s(t, rec["x_act"], rec["x_ref"]),
         "hit_end_stop": rec.hit_end_stop,
+        **task_summary(case, rec),
         "sim_time_s": float(t[-1]),
         "wall_s": rec.wall_s,
         "wall_desired_s": rec.wall_desired_s,
     }
+
+
+def task_summary(case: CaseConfig, rec: Record) -> dict:
+    """Bundles and tasks: joint tracking error (emulated and desired), recruitment, energy."""
+    out: dict = {}
+    if case.task.type != "none":
+        from famsim.task import angle_target
+
+        t = rec["t"]
+        target = np.array([angle_target(case.task, tk) for tk in t])
+        nq = rec.limb_qpos.shape[1] // 2
+        from famsim.limbs import limb_spec
+
+        model = limb_spec(case, "emulated").compile()
+        q = model.joint(case.task.joint).qposadr[0]
+        settled = t >= min(1.0, 0.25 * t[-1])  # after the first approach
+        rms = lambda a: float(np.degrees(np.sqrt(np.mean((a - target)[settled] ** 2))))  # noqa: E731
+        out["task"] = {"type": case.task.type, "joint": case.task.joint, "recruitment": case.bundle.recruitment,
+                       "tracking_rms_deg_actual": rms(rec.limb_qpos[:, q]),
+                       "tracking_rms_deg_desired": rms(rec.limb_qpos[:, nq + q]),
+                       "mean_active_mus": float(np.mean(rec.active_mus))}
+    if rec.energy is not None:
+        out["energy"] = rec.energy
+    return out
 
 
 def load_summary(case: CaseConfig, x_op: float) -> dict:
@@ -56,6 +81,9 @@ def load_summary(case: CaseConfig, x_op: float) -> dict:
 
 def load_title(case: CaseConfig) -> str:
     load = case.load
+    if case.task.type != "none":
+        return (f"{case.name}: {Path(load.file).stem}, {case.task.type} {case.task.joint} task, "
+                f"{case.bundle.recruitment} recruitment")
     if load.type == "mjcf":
         return f"{case.name}: {Path(load.file).stem} ({case.controller.type}, {case.pressure.type})"
     return f"{case.name}: m={load.m:g} k={load.k:g} zeta={load.zeta:g} ({case.controller.type})"
@@ -99,6 +127,8 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
             title = load_title(case)
             if figures:
                 case_figure(rec, title, nrmse, tmp / f"{case.name}.png")
+                if rec.mu_pressure is not None:
+                    bundle_figure(rec, title, rec.energy, tmp / f"{case.name}_bundle.png")
             items.append((f"{case.name} ({case.controller.type})", rec, nrmse))
             if on_case:
                 on_case(entry)

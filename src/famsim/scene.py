@@ -65,10 +65,27 @@ class BundleConfig:
                             doc="MU valve flow at full opening and full supply drop, m^3/s (a G761, "
                                 "63 L/min at 35 bar, at 7 bar: 28 L/min)")
     pressure_band: float = num(200e3, 1.0, 1e7, doc="proportional band of the MU valve, Pa (estimate)")
+    recruitment: str = "all"  # all | orderly | module:Class (famsim.recruitment), with a task
 
     @property
     def n_fams(self) -> int:
         return sum(self.mu_fams) or 1
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """A joint-angle trajectory the FAM (bundle) tracks on a limb load, instead of a pressure
+    input: angle -> FAM contraction (the limb's own path geometry) -> PID force demand ->
+    recruitment -> MU pressure commands. ``steps`` alternates offset and offset + amplitude."""
+
+    type: Literal["none", "sine", "steps"] = "none"
+    joint: str | None = None
+    offset_deg: float = num(15.0, -180.0, 180.0)
+    amplitude_deg: float = num(10.0, 0.0, 180.0)
+    frequency_hz: float = num(0.5, 0.0, 50.0, lo_open=True)
+    kp: float = num(20000.0, 0.0, 1e8, doc="N/m on the FAM contraction")
+    ki: float = num(40000.0, 0.0, 1e9, doc="N/(m s)")
+    kd: float = num(300.0, 0.0, 1e6, doc="N s/m")
 
 
 @dataclass(frozen=True)
@@ -209,6 +226,7 @@ class CaseConfig:
     load: LoadConfig = field(default_factory=LoadConfig)
     fam: FamConfig = field(default_factory=FamConfig)
     bundle: BundleConfig = field(default_factory=BundleConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
     cylinder: CylinderConfig = field(default_factory=CylinderConfig)
     valve: ValveConfig = field(default_factory=ValveConfig)
     friction: FrictionConfig = field(default_factory=FrictionConfig)
@@ -336,6 +354,11 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
             raise SceneError(source, f"{key}.load.file", f"{load.file}: no such MJCF file")
     if any(n < 1 for n in case.bundle.mu_fams):
         raise SceneError(source, f"{key}.bundle.mu_fams", "each MU needs at least one FAM")
+    if case.task.type != "none" and (load.type != "mjcf" or not case.task.joint):
+        raise SceneError(source, f"{key}.task", "a joint-angle task needs a limb load (load.type mjcf) and task.joint")
+    if case.bundle.recruitment not in ("all", "orderly") and ":" not in case.bundle.recruitment:
+        raise SceneError(source, f"{key}.bundle.recruitment",
+                         f"{case.bundle.recruitment!r}: use all, orderly or module:Class")
     if case.bundle.mu_pressure == "hydraulic":
         h_mu = _stable_mu_step(case)
         if case.sim.timestep >= h_mu:

@@ -20,14 +20,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from famsim import callbacks, hydraulics as hy
+from famsim import bundle, callbacks, hydraulics as hy, recruitment
 from famsim.control import PositionController
 from famsim.inputs import pressure_at
 from famsim.limbs import MjcfLoad, rest_qpos
 from famsim.loads import Load, MassSpringDamper
-from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector
+from famsim.rig import RigIndex, build_direct, build_rig, cylinder_vector, fam_vector, mu_of_fams
 from famsim.scene import CaseConfig, ControllerConfig, PressureConfig, validate_case
 from famsim.sensors import LoadCell, Lvdt
+from famsim.task import JointTask
 
 COLUMNS = ("t", "x_des", "x_ref", "x_act", "F_cell", "P_A", "P_B", "u_cmd", "spool")
 
@@ -45,6 +46,9 @@ class Record:
     wall_s: float = float("nan")  # emulation (rig + controller + recording) wall time
     wall_desired_s: float = float("nan")  # direct-coupled twin wall time
     limb_qpos: np.ndarray | None = None  # limb loads: emulated qpos | twin qpos, one row a tick
+    mu_pressure: np.ndarray | None = None  # bundles: each MU's pressure in the rig, one row a tick
+    active_mus: np.ndarray | None = None  # tasks: MUs recruited at each tick
+    energy: dict | None = None  # hydraulic MUs: Simulation.energy() at the end
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, COLUMNS.index(name)]
@@ -89,6 +93,11 @@ class Simulation:
             self.load = MassSpringDamper(case.load.m, case.load.k, case.load.c, g, self.dt)
             self._direct_rest = self.direct_model.qpos0.copy()
         self._direct_fams = RigIndex.of_fams(self.direct_model)
+        self._mu_of = mu_of_fams(case)
+        self.task = self.task_direct = None
+        if case.task.type != "none":  # the FAM (bundle) tracks a joint angle: closed-loop pressure
+            self.task = JointTask(case, self.load.model, self.load.rest, self.dt)
+            self.task_direct = JointTask(case, self.load.model, self.load.rest, self.dt)
         self._direct_tendon = self.direct_model.tendon("fam").id
         self.controller = PositionController(case.controller, self.cyl, self.dt)
         s = case.sensors
@@ -120,6 +129,13 @@ class Simulation:
             d.act[i.act_adr + hy.PSI_B] = hy.psi_from_pressure(pb, vb, vb, self.cyl[hy.E])
         self.load.reset()
         self.controller.reset()
+        if self.task is not None:
+            mus, prm, supply = list(self.case.bundle.mu_fams or (1,)), fam_vector(self.case), self.case.bundle.supply_pressure
+            self.recruit = recruitment.make(self.case.bundle.recruitment, mus, prm, supply)
+            self.recruit_direct = recruitment.make(self.case.bundle.recruitment, mus, prm, supply)
+            self.task.reset()
+            self.task_direct.reset()
+            self._x_des_prev = 0.0
         self.load_cell.reset()
         self.tick = 0
         with callbacks.installed():
@@ -205,9 +221,16 @@ class Simulation:
     # h/2, against 0.03 % when read fresh). This order reads it fresh at no extra forward pass.
 
     def _measure(self) -> None:
-        i, p = self.idx, self.pressure[self.tick]
-        for a in i.fams:  # every MU follows the pressure input together (no recruitment)
-            self._ctrl[a] = p
+        i = self.idx
+        if self.task is None:
+            p = self.pressure[self.tick]
+            for a in i.fams:  # every MU follows the pressure input together
+                self._ctrl[a] = p
+        else:  # the task's force demand, shared out among the MUs by the recruitment controller
+            f = self.task.demand(self.tick * self.dt, self.load.x, self.load.v)
+            cmds = self.recruit.commands(f, self._qpos[i.qpos] / self.case.fam.L0)
+            for a, mu in zip(i.fams, self._mu_of, strict=True):
+                self._ctrl[a] = cmds[mu]
         mujoco.mj_forward(self.rig_model, self.rig)
         self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * self._sensordata[i.force_sensor])
 
@@ -223,10 +246,64 @@ class Simulation:
             mujoco.mj_step(m, d, self.substeps - 1)
 
     def _tick_direct(self) -> None:
-        ctrl, p = self.direct.ctrl, self.pressure[self.tick]
-        for a in self._direct_fams:
-            ctrl[a] = p
+        ctrl = self.direct.ctrl
+        if self.task is None:
+            p = self.pressure[self.tick]
+            for a in self._direct_fams:
+                ctrl[a] = p
+        else:  # the desired system runs the same task and recruitment on its own state
+            x = self.x_des()
+            f = self.task_direct.demand(self.tick * self.dt, x, (x - self._x_des_prev) / self.dt)
+            self._x_des_prev = x
+            cmds = self.recruit_direct.commands(f, x / self.case.fam.L0)
+            for a, mu in zip(self._direct_fams, self._mu_of, strict=True):
+                ctrl[a] = cmds[mu]
         mujoco.mj_step(self.direct_model, self.direct, self.substeps)
+
+    def mu_pressures(self) -> list[float]:
+        """Each MU's pressure in the rig now (its command for instant MUs)."""
+        m, d, i = self.rig_model, self.rig, self.idx
+        out = []
+        for j in range(len(self.case.bundle.mu_fams or (1,))):
+            a = i.fams[self._mu_of.index(j)]
+            if self.case.bundle.mu_pressure == "instant":
+                out.append(float(d.ctrl[a]))
+            else:
+                eps = d.qpos[i.qpos] / self.case.fam.L0
+                out.append(float(bundle.mu_pressure(d.act[m.actuator_actadr[a]], eps, m.actuator_user[a, 1:])))
+        return out
+
+    def energy(self) -> dict | None:
+        """Energy drawn and delivered by each MU of the rig's bundle so far (hydraulic MUs), J:
+        supplied from its supply (P_S Q+), throttling in its valve ((P_S - P) Q+), exhausted to
+        tank (P |Q-|), stored in the compressed fluid, fluid work on the FAMs (P dV), mechanical
+        work (F v), the kappa-model's mismatch P dV - F v, and the balance residual."""
+        if self.case.bundle.mu_pressure != "hydraulic":
+            return None
+        m, d, i = self.rig_model, self.rig, self.idx
+        eps = d.qpos[i.qpos] / self.case.fam.L0
+        mus = []
+        for j in range(len(self.case.bundle.mu_fams or (1,))):
+            acc = dict.fromkeys(("supplied", "throttling", "exhaust", "stored", "fluid_work",
+                                 "mech_work", "mech_work_positive"), 0.0)
+            for a, mu in zip(i.fams, self._mu_of, strict=True):
+                if mu != j:
+                    continue
+                st, prm = d.act[m.actuator_actadr[a]:m.actuator_actadr[a] + bundle.ACTDIM], m.actuator_user[a, 1:]
+                acc["supplied"] += st[bundle.E_SUPPLY]
+                acc["throttling"] += st[bundle.E_SUPPLY] - st[bundle.E_IN]
+                acc["exhaust"] += -st[bundle.E_OUT]
+                acc["stored"] += bundle.stored_energy(bundle.mu_pressure(st[bundle.PSI], eps, prm), eps, prm)
+                acc["fluid_work"] += st[bundle.W_FLUID]
+                acc["mech_work"] += st[bundle.W_MECH]
+                acc["mech_work_positive"] += st[bundle.W_MECH_POS]
+            mus.append(acc)
+        total = {k: sum(mu[k] for mu in mus) for k in mus[0]}
+        for e in (*mus, total):
+            e["mismatch"] = e["fluid_work"] - e["mech_work"]
+            e["residual"] = e["supplied"] - (e["throttling"] + e["exhaust"] + e["stored"] + e["fluid_work"])
+            e["efficiency"] = e["mech_work_positive"] / e["supplied"] if e["supplied"] > 0 else float("nan")
+        return {"mus": mus, "bundle": total}
 
     def x_des(self) -> float:
         """The desired response now: the twin's FAM shortening from L0 (tendon length fresh,
@@ -291,6 +368,10 @@ class Simulation:
         limb = self.case.load.type == "mjcf"
         nq = self.direct_model.nq
         qpos = np.empty((n + 1, 2 * nq)) if limb else None
+        n_mu = len(self.case.bundle.mu_fams or (1,))
+        bundled = bool(self.case.bundle.mu_fams)
+        mu_p = np.empty((n + 1, n_mu)) if bundled else None
+        active = np.empty(n + 1) if self.task is not None else None
         d, act, q = self.rig, self.rig.act, self.idx.qpos
         full = self.case.cylinder.model == "full"
         adr = self.idx.act_adr
@@ -307,6 +388,10 @@ class Simulation:
                 row[3], row[4], row[5] = act[adr], act[k_psi_b], act[k_spool]
                 if limb:
                     qpos[k, :nq] = self.load.data.qpos
+                if bundled:
+                    mu_p[k] = self.mu_pressures()
+                if active is not None:
+                    active[k] = self.recruit.active
                 if k < n:
                     actuate()
                     self.tick += 1
@@ -331,4 +416,4 @@ class Simulation:
         pressures = np.array([self._pressures(x, pa, pb) for x, pa, pb in rows[:, [1, 3, 4]]])
         data = np.column_stack([np.arange(n + 1) * self.dt, x_des, rows[:, 0], rows[:, 1],
                                 rows[:, 2], pressures, rows[:, 6], rows[:, 5]])
-        return Record(data, self.hit_end_stop, wall, wall_direct, qpos)
+        return Record(data, self.hit_end_stop, wall, wall_direct, qpos, mu_p, active, self.energy())

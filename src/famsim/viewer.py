@@ -29,6 +29,7 @@ from mjviser import ViserMujocoScene
 from famsim.analysis import linearized, response_metrics
 from famsim.display import bladder_scale, display_model, pose, pressure_colour
 from famsim.paths import data_root
+from famsim.rig import fam_names, mu_of_fams
 from famsim.scene import CaseConfig, Scene, build, load_scene, with_overrides
 from famsim.sim import COLUMNS, Simulation
 
@@ -61,13 +62,23 @@ class RigScene:
             "/fam_bladder", np.asarray(mesh.vertices) * [1.1, 1.1, 1.0], np.asarray(mesh.faces),
             color=pressure_colour(0.0), position=tuple(self.anchor))
         self.theta0 = math.radians(case.fam.theta0_deg)
+        # A bundle is drawn as its tendons, each in its MU's colour (the one bladder mesh would
+        # hide them): pressure as the bladder's colour, faded while the MU is not recruited.
+        self.fam_tendons = [self.model.tendon(n).id for n in fam_names(case)]
+        self.mu_of = mu_of_fams(case)
+        self.bladder.visible = len(self.fam_tendons) == 1
 
     def show(self, row: tuple[float, ...] | np.ndarray, pressure: float,
-             limb_qpos: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+             limb_qpos: tuple[np.ndarray, np.ndarray] | None = None,
+             mu_pressures: list[float] | None = None) -> None:
         d = self.data
         pose(self.model, d, row, *(limb_qpos or (None, None)))
         length = self.case.fam.L0 - row[COLUMNS.index("x_act")]
         r = bladder_scale(length, self.case.fam.L0, self.theta0)
+        if mu_pressures is not None and len(self.fam_tendons) > 1:
+            for t, mu in zip(self.fam_tendons, self.mu_of, strict=True):
+                rgb = np.array(pressure_colour(mu_pressures[mu])) / 255.0
+                self.model.tendon_rgba[t] = [*rgb, 1.0 if mu_pressures[mu] > 1e3 else 0.3]
         self.scene.update_from_mjdata(d)
         self.bladder.scale = (r, r, length / self.case.fam.L0)
         self.bladder.color = pressure_colour(pressure)
@@ -86,10 +97,16 @@ def _plot(gui, title: str, labels: tuple[str, ...], colours: tuple[str, ...]) ->
 
 
 class Plots:
-    """Position, load-cell force, chamber pressures and valve command over a rolling window."""
+    """Position, load-cell force, chamber pressures and valve command over a rolling window;
+    for a bundle also the MUs recruited and the efficiency so far."""
 
     def __init__(self, gui) -> None:
         with gui.add_folder("Plots"):
+            self.mus = _plot(gui, "motor units: recruited, efficiency so far (%)", ("recruited", "efficiency"),
+                             ("#000000", "#2ca02c"))
+            self.mu_t: list[float] = []
+            self.mu_n: list[float] = []
+            self.mu_eta: list[float] = []
             self.position = _plot(gui, "position (mm)", ("x_des", "x_ref", "x_act"),
                                   ("#222222", "#1f77b4", "#d62728"))
             self.force = _plot(gui, "load cell (N)", ("F_cell",), ("#ff7f0e",))
@@ -105,6 +122,15 @@ class Plots:
         self.force.data = (t, col["F_cell"])
         self.pressure.data = (t, 1e-6 * col["P_A"], 1e-6 * col["P_B"])
         self.valve.data = (t, col["u_cmd"], col["spool"])
+
+    def update_mus(self, t: float, active: int, efficiency: float) -> None:
+        if self.mu_t and t < self.mu_t[-1]:  # a reset
+            self.mu_t, self.mu_n, self.mu_eta = [], [], []
+        self.mu_t.append(t)
+        self.mu_n.append(float(active))
+        self.mu_eta.append(100.0 * efficiency if math.isfinite(efficiency) else 0.0)
+        keep = [k for k, tk in enumerate(self.mu_t) if tk >= t - PLOT_WINDOW_S]
+        self.mus.data = tuple(np.array([a[k] for k in keep]) for a in (self.mu_t, self.mu_n, self.mu_eta))
 
 
 # ----------------------------------------------------------------------------- the page
@@ -321,7 +347,10 @@ class LiveView:
             return data[: k + 1], data[k], self.replay["pressure"][k], limb
         rows = np.array(self.rows) if self.rows else np.array([self.sim.sample()])
         k = max(self.sim.tick - 1, 0)
-        return rows, rows[-1], self.sim.pressure[min(k, len(self.sim.pressure) - 1)], self.sim.limb_qpos()
+        p = self.sim.pressure[min(k, len(self.sim.pressure) - 1)]
+        if self.sim.case.bundle.mu_fams or self.sim.task is not None:
+            p = max(self.sim.mu_pressures())
+        return rows, rows[-1], p, self.sim.limb_qpos()
 
     def _loop(self) -> None:
         frame = 1.0 / FRAME_HZ
@@ -356,8 +385,9 @@ class LiveView:
             now = time.perf_counter()
             if now >= next_frame:
                 rows, row, p, limb = self._current()
+                mu_p = self.sim.mu_pressures() if self.replay is None and self.sim.case.bundle.mu_fams else None
                 with self.server.atomic():
-                    self.rig_scene.show(row, p, limb)
+                    self.rig_scene.show(row, p, limb, mu_p)
                 frames += 1
                 next_frame = now + frame
                 if now - rtf_mark[0] >= 1.0 or row[0] < rtf_mark[1]:  # each second, or after a reset
@@ -368,6 +398,10 @@ class LiveView:
                 if now >= next_plot:
                     window = rows[rows[:, 0] >= row[0] - PLOT_WINDOW_S]
                     self.plots.update(window)
+                    if self.replay is None and self.sim.task is not None:
+                        e = self.sim.energy()
+                        eta = e["bundle"]["efficiency"] if e else float("nan")
+                        self.plots.update_mus(float(row[0]), self.sim.recruit.active, eta)
                     self._readouts(rows, row)
                     next_plot = now + 1.0 / PLOT_HZ
                 if now >= next_slow:

@@ -1,0 +1,91 @@
+"""Recruitment control of a FAM bundle: a force demand -> a pressure command per motor unit.
+
+design.md 10 and seed Sec. 1.2 (Bryant et al. 2014, Meller et al. 2016, Jenkins et al. 2016):
+- ``all``: every MU together at one pressure (no recruitment, the conventional baseline);
+- ``orderly``: the fewest MUs, smallest first (Henneman's size principle), at the pressure that
+  meets the demand; the next MU is recruited when the active ones would need more than
+  ``up`` x supply, and one is released when the rest could do it below ``down`` x supply;
+- any class given as ``module:Class`` in the scene, built as ``Class(mu_fams, fam_params,
+  supply_pressure)`` and offering ``commands(force, eps) -> list of MU pressures``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from famsim import fam
+
+
+class Recruitment(Protocol):
+    active: int  # MUs recruited now
+
+    def commands(self, force: float, eps: float) -> list[float]:
+        """Pressure command of each MU (Pa) for a bundle force demand (N) at strain eps."""
+        ...
+
+
+def pressure_for(force: float, n_fams: int, eps: float, prm: np.ndarray, p_max: float) -> float:
+    """The pressure at which ``n_fams`` FAMs pull ``force`` at strain eps (bisection; F rises
+    with P). Capped at p_max: above it the demand cannot be met."""
+    if force <= 0.0 or n_fams == 0:
+        return 0.0
+    if n_fams * fam.fam_force(p_max, eps, prm) <= force:
+        return p_max
+    lo, hi = 0.0, p_max
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if n_fams * fam.fam_force(mid, eps, prm) < force:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+class AllTogether:
+    """No recruitment: every MU at the one pressure that meets the demand."""
+
+    def __init__(self, mu_fams: Sequence[int], prm: np.ndarray, supply: float) -> None:
+        self.mu_fams, self.prm, self.supply = list(mu_fams), prm, supply
+        self.active = len(self.mu_fams)
+
+    def commands(self, force: float, eps: float) -> list[float]:
+        p = pressure_for(force, sum(self.mu_fams), eps, self.prm, self.supply)
+        return [p] * len(self.mu_fams)
+
+
+class Orderly:
+    """Orderly recruitment with hysteresis: the fewest MUs, smallest first, near supply."""
+
+    def __init__(self, mu_fams: Sequence[int], prm: np.ndarray, supply: float,
+                 up: float = 0.95, down: float = 0.7) -> None:
+        self.mu_fams, self.prm, self.supply = list(mu_fams), prm, supply
+        self.up, self.down = up, down
+        self.active = 1
+
+    def _fams(self, k: int) -> int:
+        return sum(self.mu_fams[:k])
+
+    def commands(self, force: float, eps: float) -> list[float]:
+        n = len(self.mu_fams)
+        while self.active < n and pressure_for(force, self._fams(self.active), eps, self.prm,
+                                               self.supply) > self.up * self.supply:
+            self.active += 1
+        while self.active > 1 and pressure_for(force, self._fams(self.active - 1), eps, self.prm,
+                                               self.supply) < self.down * self.supply:
+            self.active -= 1
+        p = pressure_for(force, self._fams(self.active), eps, self.prm, self.supply)
+        return [p if j < self.active else 0.0 for j in range(n)]
+
+
+def make(name: str, mu_fams: Sequence[int], prm: np.ndarray, supply: float) -> Recruitment:
+    """The recruitment controller a scene names: ``all``, ``orderly`` or ``module:Class``."""
+    if name == "all":
+        return AllTogether(mu_fams, prm, supply)
+    if name == "orderly":
+        return Orderly(mu_fams, prm, supply)
+    module, _, cls = name.partition(":")
+    return getattr(importlib.import_module(module), cls)(mu_fams, prm, supply)
