@@ -174,3 +174,15 @@ def test_a_user_recruitment_class_plugs_in():
     assert np.all(rec.active_mus == 3)
     ref = Simulation(_task_case("all", duration=0.5)).run()
     np.testing.assert_array_equal(rec.data, ref.data)
+
+
+def test_pneumatic_mu_lags_its_command_rate_limited_then_first_order():
+    c = case(duration=0.5, bundle={"mu_fams": [2], "mu_pressure": "pneumatic", "tau": 0.03, "max_rate": 5e6})
+    sim = Simulation(c)
+    rec = sim.run()
+    p = rec.mu_pressure[:, 0]
+    assert p[10] == pytest.approx(min(5e6 * 0.010, P), rel=0.02)  # valve-limited ramp: 5 MPa/s
+    k = np.argmax(p > 0.9 * P)
+    assert 0.03 < rec["t"][k] < 0.12  # then the 30 ms lag
+    assert p[-1] == pytest.approx(P, rel=1e-3)
+    assert rec.energy is None  # no energy accounting for gas

@@ -107,6 +107,12 @@ def mu_rates(psi: float, p_cmd: float, eps: float, eps_rate: float, prm, out) ->
     out[W_MECH_POS] = power if power > 0.0 else 0.0
 
 
+@njit(cache=True)
+def pneumatic_rate(p: float, p_cmd: float, tau: float, max_rate: float) -> float:
+    """A pneumatic MU: P' = (P_cmd - P) / tau, limited to +-max_rate by the valve's flow."""
+    return min(max((p_cmd - p) / tau, -max_rate), max_rate)
+
+
 def stored_energy(p: float, eps: float, prm) -> float:
     """Energy stored by compressing the MU share's fluid to p: V p^2 / (2 E) (J)."""
     return float(mu_volume(eps, prm)) * p * p / (2.0 * prm[E_MU])

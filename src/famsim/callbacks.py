@@ -34,10 +34,11 @@ KIND_FAM = 1.0
 KIND_CYLINDER = 2.0
 KIND_CYLINDER_REDUCED = 3.0
 KIND_FAM_MU = 4.0  # a FAM whose pressure is a state, fed by its motor unit's valve (famsim.bundle)
+KIND_FAM_PNEUMATIC = 5.0  # a FAM whose pressure lags its command (user data: FAM, tau, max rate)
 NUSER = 1 + max(fam.N_PARAMS, hy.N_PARAMS, bundle.N_PARAMS)
 
 # Activation states of the cylinder actuator: (psi_A, psi_B, spool, spool rate) or (spool, rate).
-ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2, KIND_FAM_MU: bundle.ACTDIM}
+ACTDIM = {KIND_CYLINDER: 4, KIND_CYLINDER_REDUCED: 2, KIND_FAM_MU: bundle.ACTDIM, KIND_FAM_PNEUMATIC: 1}
 
 _PROBE_XML = f"""
 <mujoco>
@@ -118,7 +119,8 @@ def _compiled():
     stribeck_relief, reduced_force = hy.stribeck_relief, hy.reduced_force
     spool_opening = hy.spool_opening
     fam_force, i_l0 = fam.fam_force, fam.L0
-    mu_rates, mu_pressure = bundle.mu_rates, bundle.mu_pressure
+    mu_rates, mu_pressure, pneumatic_rate = bundle.mu_rates, bundle.mu_pressure, bundle.pneumatic_rate
+    i_tau, i_rate = fam.N_PARAMS, fam.N_PARAMS + 1
 
     @cfunc(_SIG)
     def act_dyn(m, d, i):
@@ -148,6 +150,8 @@ def _compiled():
             l0 = p[i_l0]
             rates = carray(_f64_at(dw[o_act_dot] + np.uint64(8 * adr)), (7,))
             mu_rates(act[0], u_cmd, (l0 - length) / l0, -vel / l0, p, rates)
+        elif kind == 5.0:  # act = pressure (one state: MuJoCo takes act_dot from the return)
+            return pneumatic_rate(act[0], u_cmd, p[i_tau], p[i_rate])
         return 0.0
 
     @cfunc(_SIG)
@@ -168,6 +172,9 @@ def _compiled():
             l0 = p[i_l0]
             eps = (l0 - length) / l0
             return -fam_force(mu_pressure(act[0], eps, p), eps, p)
+        if kind == 5.0:
+            l0 = p[i_l0]
+            return -fam_force(max(act[0], 0.0), (l0 - length) / l0, p)
         v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
         if kind == 2.0:
             pa, pb, _, _ = chamber_pressures(length, act[i_psi_a], act[i_psi_b], p)

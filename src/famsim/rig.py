@@ -15,7 +15,7 @@ import numpy as np
 
 from famsim import bundle, fam, hydraulics as hy
 from famsim.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, KIND_FAM_MU,
-                              NUSER, actuator_user)
+                              KIND_FAM_PNEUMATIC, NUSER, actuator_user)
 from famsim.paths import mjcf_path
 from famsim.scene import CaseConfig
 
@@ -61,6 +61,11 @@ def configure_fam_actuator(act, case: CaseConfig, mu: int) -> None:
     act.ctrlrange = [0.0, 1e6]
     if b.mu_pressure == "instant":
         act.userdata = actuator_user(KIND_FAM, fam_vector(case))
+        return
+    if b.mu_pressure == "pneumatic":
+        act.userdata = actuator_user(KIND_FAM_PNEUMATIC, np.concatenate([fam_vector(case), [b.tau, b.max_rate]]))
+        act.dyntype = mujoco.mjtDyn.mjDYN_USER
+        act.actdim = ACTDIM[KIND_FAM_PNEUMATIC]
         return
     n = (b.mu_fams or (1,))[mu]
     share = bundle.mu_fam_params(fam_vector(case), case.fam.r0, b.bulk_modulus, b.dead_volume / n,

@@ -50,13 +50,15 @@ class BundleConfig:
     """A variable-recruitment bundle: FAMs in parallel, grouped into motor units (MUs).
 
     ``mu_fams`` lists the FAMs of each MU, smallest first (e.g. [2, 2, 2]); empty is the single
-    FAM of the paper. ``mu_pressure`` is ``instant`` (each MU at its commanded pressure) or
+    FAM of the paper. ``mu_pressure`` is ``instant`` (each MU at its commanded pressure),
     ``hydraulic``: each MU fed by its own proportional valve from its supply, through its hose,
-    against the oil's (and bladder's) compliance and the FAMs' volume change (estimates).
+    against the oil's (and bladder's) compliance and the FAMs' volume change (estimates), or
+    ``pneumatic``: a first-order lag ``tau`` toward the command, rate-limited by the valve
+    (``max_rate``); no energy accounting for gas.
     """
 
     mu_fams: tuple[int, ...] = ()
-    mu_pressure: Literal["instant", "hydraulic"] = "instant"
+    mu_pressure: Literal["instant", "hydraulic", "pneumatic"] = "instant"
     supply_pressure: float = num(700e3, 1e3, 1e7, doc="MU supply, Pa gauge (7 bar, the fits' range)")
     tank_pressure: float = num(0.0, 0.0, 1e6, doc="Pa gauge")
     bulk_modulus: float = num(5e7, 1e5, 1e10, doc="effective E of oil + bladder + hose, Pa (estimate)")
@@ -65,6 +67,8 @@ class BundleConfig:
                             doc="MU valve flow at full opening and full supply drop, m^3/s (a G761, "
                                 "63 L/min at 35 bar, at 7 bar: 28 L/min)")
     pressure_band: float = num(200e3, 1.0, 1e7, doc="proportional band of the MU valve, Pa (estimate)")
+    tau: float = num(0.03, 1e-4, 10.0, doc="pneumatic MU: time constant, s (estimate)")
+    max_rate: float = num(5e6, 1.0, 1e9, doc="pneumatic MU: valve-limited dP/dt, Pa/s (estimate)")
     recruitment: str = "all"  # all | orderly | module:Class (famsim.recruitment), with a task
 
     @property

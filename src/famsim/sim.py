@@ -268,6 +268,8 @@ class Simulation:
             a = i.fams[self._mu_of.index(j)]
             if self.case.bundle.mu_pressure == "instant":
                 out.append(float(d.ctrl[a]))
+            elif self.case.bundle.mu_pressure == "pneumatic":
+                out.append(float(d.act[m.actuator_actadr[a]]))
             else:
                 eps = d.qpos[i.qpos] / self.case.fam.L0
                 out.append(float(bundle.mu_pressure(d.act[m.actuator_actadr[a]], eps, m.actuator_user[a, 1:])))
