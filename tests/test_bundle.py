@@ -186,3 +186,13 @@ def test_pneumatic_mu_lags_its_command_rate_limited_then_first_order():
     assert 0.03 < rec["t"][k] < 0.12  # then the 30 ms lag
     assert p[-1] == pytest.approx(P, rel=1e-3)
     assert rec.energy is None  # no energy accounting for gas
+
+
+def test_snapshot_restore_is_exact_with_recruitment():
+    sim = Simulation(_task_case("orderly", duration=0.6))
+    for _ in range(200):
+        sim.step()
+    snap = sim.snapshot()
+    first = [sim.step() for _ in range(200)]
+    sim.restore(snap)
+    np.testing.assert_array_equal(first, [sim.step() for _ in range(200)])

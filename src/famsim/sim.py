@@ -12,6 +12,7 @@ The viewer and the batch runner both drive this object; nothing downstream integ
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -65,6 +66,7 @@ class Snapshot:
     load: object
     integral: float
     filter: tuple[float, float, bool] | None
+    task: tuple | None = None  # task integrals, recruitment controllers (copies), twin's last x
 
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -152,9 +154,13 @@ class Simulation:
             return out
 
         f = self.load_cell.filter
+        task = None
+        if self.task is not None:
+            task = (self.task.integral, self.task_direct.integral, copy.deepcopy(self.recruit),
+                    copy.deepcopy(self.recruit_direct), self._x_des_prev)
         return Snapshot(self.tick, state(self.rig_model, self.rig),
                         state(self.direct_model, self.direct), self.load.state(),
-                        self.controller.integral, (f.z1, f.z2, f._primed) if f else None)
+                        self.controller.integral, (f.z1, f.z2, f._primed) if f else None, task)
 
     def restore(self, snap: Snapshot) -> None:
         mujoco.mj_setState(self.rig_model, self.rig, snap.rig, _STATE)
@@ -165,6 +171,9 @@ class Simulation:
         if snap.filter is not None:
             f = self.load_cell.filter
             f.z1, f.z2, f._primed = snap.filter
+        if snap.task is not None:
+            self.task.integral, self.task_direct.integral, recruit, recruit_direct, self._x_des_prev = snap.task
+            self.recruit, self.recruit_direct = copy.deepcopy(recruit), copy.deepcopy(recruit_direct)
         with callbacks.installed():
             mujoco.mj_forward(self.rig_model, self.rig)
             mujoco.mj_forward(self.direct_model, self.direct)
