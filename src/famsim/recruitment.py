@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from famsim import fam
 
@@ -28,9 +29,11 @@ class Recruitment(Protocol):
         ...
 
 
+@njit(cache=True)
 def pressure_for(force: float, n_fams: int, eps: float, prm: np.ndarray, p_max: float) -> float:
     """The pressure at which ``n_fams`` FAMs pull ``force`` at strain eps (bisection; F rises
-    with P). Capped at p_max: above it the demand cannot be met."""
+    with P). Capped at p_max: above it the demand cannot be met. Compiled: it runs several
+    times a control tick."""
     if force <= 0.0 or n_fams == 0:
         return 0.0
     if n_fams * fam.fam_force(p_max, eps, prm) <= force:
