@@ -25,3 +25,15 @@ def case(m=5.0, k=125.0, zeta=1.0, ctrl="pi", duration=1.0, **sections) -> CaseC
 @pytest.fixture(scope="session")
 def table1():
     return load_scene(scene_path("paper_table1.yaml"))
+
+
+def assert_replays_exactly(sim, before: int = 200, after: int = 200) -> None:
+    """Step ``before`` ticks, snapshot, step ``after``, restore, step them again: identical rows."""
+    import numpy as np
+
+    for _ in range(before):
+        sim.step()
+    snap = sim.snapshot()
+    first = [sim.step() for _ in range(after)]
+    sim.restore(snap)
+    np.testing.assert_array_equal(first, [sim.step() for _ in range(after)])

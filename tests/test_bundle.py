@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import case
+from conftest import assert_replays_exactly, case
 from famsim import bundle, callbacks, fam
 from famsim.rig import RigIndex, build_direct, build_rig, fam_vector, mu_of_fams
 from famsim.sim import Simulation
@@ -189,10 +189,4 @@ def test_pneumatic_mu_lags_its_command_rate_limited_then_first_order():
 
 
 def test_snapshot_restore_is_exact_with_recruitment():
-    sim = Simulation(_task_case("orderly", duration=0.6))
-    for _ in range(200):
-        sim.step()
-    snap = sim.snapshot()
-    first = [sim.step() for _ in range(200)]
-    sim.restore(snap)
-    np.testing.assert_array_equal(first, [sim.step() for _ in range(200)])
+    assert_replays_exactly(Simulation(_task_case("orderly", duration=0.6)))

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import case
+from conftest import assert_replays_exactly, case
 from famsim.analysis import emulation_metrics
 from famsim.limbs import MjcfLoad, limb_spec
 from famsim.paths import data_root, scene_path
@@ -135,10 +135,4 @@ def test_recorded_pressure_profile_is_interpolated(tmp_path):
 
 
 def test_snapshot_restore_is_exact_with_a_limb_load():
-    sim = Simulation(case(ctrl="pi_ff", duration=0.5, load=_limb("arm_2dof")))
-    for _ in range(150):
-        sim.step()
-    snap = sim.snapshot()
-    first = [sim.step() for _ in range(150)]
-    sim.restore(snap)
-    np.testing.assert_array_equal(first, [sim.step() for _ in range(150)])
+    assert_replays_exactly(Simulation(case(ctrl="pi_ff", duration=0.5, load=_limb("arm_2dof"))), 150, 150)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import case
+from conftest import assert_replays_exactly, case
 from famsim.analysis import emulation_metrics, response_metrics
 from famsim.control import PositionController
 from famsim.loads import MassSpringDamper
@@ -51,14 +51,7 @@ def test_loop_delay_of_plain_pi_shows_as_lost_damping():
 
 
 def test_snapshot_restore_replays_exactly():
-    sim = Simulation(case(ctrl="pi_ff", duration=0.6, sensors={"filter_hz": 60.0}))
-    for _ in range(200):
-        sim.step()
-    snap = sim.snapshot()
-    first = [sim.step() for _ in range(200)]
-    sim.restore(snap)
-    again = [sim.step() for _ in range(200)]
-    np.testing.assert_array_equal(first, again)
+    assert_replays_exactly(Simulation(case(ctrl="pi_ff", duration=0.6, sensors={"filter_hz": 60.0})))
 
 
 def test_reset_returns_to_the_rest_state_and_runs_are_deterministic():

@@ -20,51 +20,44 @@ from famsim.scene import CaseConfig, SceneError
 TENDON = "fam"
 
 
-def _fail(path: str, element: str, problem: str) -> SceneError:
-    return SceneError(path, element, problem)
-
-
 def limb_spec(case: CaseConfig, role: str) -> mujoco.MjSpec:
     """The limb of ``case.load`` with the FAM path; ``role`` is ``emulated`` or ``direct``."""
-    load, l0 = case.load, case.fam.L0
+    load = case.load
     path = str(load.file)
     try:
         spec = mujoco.MjSpec.from_file(path)
     except Exception as exc:  # noqa: BLE001 - MuJoCo's parser raises plain ValueError/Exception
-        raise _fail(path, "", f"does not load: {str(exc).strip().splitlines()[0]}") from None
+        raise SceneError(path, "", f"does not load: {str(exc).strip().splitlines()[0]}") from None
     spec.option.timestep = case.sim.timestep
     spec.option.gravity = [0.0, 0.0, -case.sim.gravity]
     spec.nuser_actuator = NUSER
     if load.tendon:
         tendon = spec.tendon(load.tendon)
         if tendon is None:
-            raise _fail(path, f"tendon {load.tendon!r}", "no such tendon")
+            raise SceneError(path, f"tendon {load.tendon!r}", "no such tendon")
         tendon.name = TENDON
     else:
         for name in (load.origin, *load.via, load.insertion):
             if spec.site(name) is None:
-                raise _fail(path, f"site {name!r}", "no such site")
+                raise SceneError(path, f"site {name!r}", "no such site")
         tendon = spec.add_tendon(name=TENDON, width=0.5 * case.fam.r0, rgba=[0.15, 0.15, 0.15, 1])
         for name in (load.origin, *load.via, load.insertion):
             tendon.wrap_site(name)
-    tendon.range = [0.0, l0]
-    tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-    tendon.solref_limit = [0.002, 1.0]
+    from famsim.rig import configure_fam_actuator, fam_names, mu_of_fams, rope_tendon
+
+    rope_tendon(tendon, case)
     _place_origin(spec, case, path)
     if role == "emulated":  # one force along the path: the load cell's, the bundle's sum
         act = spec.add_actuator(name="load_force", target=TENDON, trntype=mujoco.mjtTrn.mjTRN_TENDON)
         act.gainprm[0] = 1.0  # tendon force = ctrl
         return spec
-    from famsim.rig import configure_fam_actuator, fam_names, mu_of_fams
-
     sites = [load.origin, *load.via, load.insertion] if not load.tendon else None
     for name, mu in zip(fam_names(case), mu_of_fams(case), strict=True):
         if name != TENDON:  # the bundle's other FAMs run in parallel along the same path
             if sites is None:
-                raise _fail(path, f"tendon {load.tendon!r}", "a bundle on a limb needs origin and insertion sites")
-            twin = spec.add_tendon(name=name, range=[0.0, l0], width=0.5 * case.fam.r0)
-            twin.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-            twin.solref_limit = [0.002, 1.0]
+                raise SceneError(path, f"tendon {load.tendon!r}", "a bundle on a limb needs origin and insertion sites")
+            twin = spec.add_tendon(name=name, width=0.5 * case.fam.r0)
+            rope_tendon(twin, case)
             for site in sites:
                 twin.wrap_site(site)
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON)
@@ -77,7 +70,7 @@ def rest_qpos(model: mujoco.MjModel, key: str | None, path: str = "") -> np.ndar
         return model.qpos0.copy()
     k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, key)
     if k < 0:
-        raise _fail(path, f"key {key!r}", "no such keyframe for the rest pose")
+        raise SceneError(path, f"key {key!r}", "no such keyframe for the rest pose")
     return model.key_qpos[k].copy()
 
 
@@ -86,7 +79,7 @@ def _place_origin(spec: mujoco.MjSpec, case: CaseConfig, path: str) -> None:
     try:
         model = spec.compile()
     except Exception as exc:  # noqa: BLE001
-        raise _fail(path, "", f"does not compile: {str(exc).strip().splitlines()[0]}") from None
+        raise SceneError(path, "", f"does not compile: {str(exc).strip().splitlines()[0]}") from None
     data = mujoco.MjData(model)
     data.qpos[:] = rest_qpos(model, case.load.rest_key, path)
     mujoco.mj_kinematics(model, data)
@@ -94,16 +87,16 @@ def _place_origin(spec: mujoco.MjSpec, case: CaseConfig, path: str) -> None:
     t = model.tendon(TENDON).id
     length = float(data.ten_length[t])
     if length < 1e-6:
-        raise _fail(path, f"tendon {TENDON!r}", "has zero length in the rest pose")
+        raise SceneError(path, f"tendon {TENDON!r}", "has zero length in the rest pose")
     adr = model.tendon_adr[t]
     if model.wrap_type[adr] != mujoco.mjtWrap.mjWRAP_SITE or model.wrap_type[adr + 1] != mujoco.mjtWrap.mjWRAP_SITE:
-        raise _fail(path, f"tendon {TENDON!r}", "must start with two sites (the FAM's straight first segment)")
+        raise SceneError(path, f"tendon {TENDON!r}", "must start with two sites (the FAM's straight first segment)")
     s0, s1 = model.wrap_objid[adr], model.wrap_objid[adr + 1]
     p0, p1 = data.site_xpos[s0], data.site_xpos[s1]
     seg = float(np.linalg.norm(p0 - p1))
     shift = case.fam.L0 - length  # the first segment must change by this much
     if seg + shift < 0.2 * case.fam.L0:
-        raise _fail(path, f"site {model.site(s0).name!r}",
+        raise SceneError(path, f"site {model.site(s0).name!r}",
                     f"the FAM path is {length:.3f} m at rest; L0 = {case.fam.L0:g} m does not fit its first segment")
     unit = (p0 - p1) / seg
     body_rot = data.xmat[model.site_bodyid[s0]].reshape(3, 3)  # site pos is in its body's frame

@@ -52,6 +52,13 @@ def mu_of_fams(case: CaseConfig) -> list[int]:
     return [j for j, n in enumerate(case.bundle.mu_fams or (1,)) for _ in range(n)]
 
 
+def rope_tendon(tendon, case: CaseConfig) -> None:
+    """A FAM's path as a rope: it cannot be stretched past L0 (a stiff, critically damped limit)."""
+    tendon.range = [0.0, case.fam.L0]
+    tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    tendon.solref_limit = [0.002, 1.0]
+
+
 def configure_fam_actuator(act, case: CaseConfig, mu: int) -> None:
     """A FAM's actuator: ctrl = pressure (instant MUs) or the MU's pressure command, the
     pressure then being the actuator's state, fed by the MU's valve (famsim.bundle)."""
@@ -97,11 +104,9 @@ def _configure_fam(spec: mujoco.MjSpec, case: CaseConfig) -> None:
             for site, centre in zip((top, bottom), centres, strict=True):
                 end = site.parent.add_site(name=f"{site.name}_{k}", pos=list(centre + offset))
                 tendon.wrap_site(end.name)
-            tendon.solref_limit = [0.002, 1.0]
             tendon.rgba = [0.15, 0.15, 0.15, 1.0]
             act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_TENDON)
-        tendon.range = [0.0, case.fam.L0]
-        tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        rope_tendon(tendon, case)
         tendon.width = case.fam.r0
         configure_fam_actuator(act, case, mu)
 

@@ -53,11 +53,7 @@ def task_summary(case: CaseConfig, rec: Record) -> dict:
 
         t = rec["t"]
         target = np.array([angle_target(case.task, tk) for tk in t])
-        nq = rec.limb_qpos.shape[1] // 2
-        from famsim.limbs import limb_spec
-
-        model = limb_spec(case, "emulated").compile()
-        q = model.joint(case.task.joint).qposadr[0]
+        nq, q = rec.limb_qpos.shape[1] // 2, rec.task_qadr
         settled = t >= min(1.0, 0.25 * t[-1])  # after the first approach
         rms = lambda a: float(np.degrees(np.sqrt(np.mean((a - target)[settled] ** 2))))  # noqa: E731
         out["task"] = {"type": case.task.type, "joint": case.task.joint, "recruitment": case.bundle.recruitment,

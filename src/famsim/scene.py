@@ -436,15 +436,13 @@ def _resolve_files(case: CaseConfig, source: str) -> CaseConfig:
 def _stable_mu_step(case: CaseConfig) -> float:
     """Largest stable step of the MU pressure servo: h * E / V c sqrt(P_S) / P_band < 2, at the
     smallest volume (FAM at rest plus its hose share)."""
-    import math as _m
-
     from famsim import bundle as bd
 
     b, f = case.bundle, case.fam
     n_max = max(b.mu_fams or (1,))
-    v = bd.fam_volume(0.0, f.L0, f.r0, _m.radians(f.theta0_deg)) + b.dead_volume / n_max
-    c = b.valve_flow / n_max / _m.sqrt(b.supply_pressure)
-    return 2.0 * b.pressure_band * v / (b.bulk_modulus * c * _m.sqrt(b.supply_pressure))
+    v = bd.fam_volume(0.0, f.L0, f.r0, math.radians(f.theta0_deg)) + b.dead_volume / n_max
+    c = b.valve_flow / n_max / math.sqrt(b.supply_pressure)
+    return 2.0 * b.pressure_band * v / (b.bulk_modulus * c * math.sqrt(b.supply_pressure))
 
 
 def parse_scene(data: Any, source: str = "<scene>", default_name: str = "scene") -> Scene:

@@ -50,6 +50,7 @@ class Record:
     mu_pressure: np.ndarray | None = None  # bundles: each MU's pressure in the rig, one row a tick
     active_mus: np.ndarray | None = None  # tasks: MUs recruited at each tick
     energy: dict | None = None  # hydraulic MUs: Simulation.energy() at the end
+    task_qadr: int | None = None  # tasks: the tracked joint's column in each half of limb_qpos
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, COLUMNS.index(name)]
@@ -427,4 +428,5 @@ class Simulation:
         pressures = np.array([self._pressures(x, pa, pb) for x, pa, pb in rows[:, [1, 3, 4]]])
         data = np.column_stack([np.arange(n + 1) * self.dt, x_des, rows[:, 0], rows[:, 1],
                                 rows[:, 2], pressures, rows[:, 6], rows[:, 5]])
-        return Record(data, self.hit_end_stop, wall, wall_direct, qpos, mu_p, active, self.energy())
+        return Record(data, self.hit_end_stop, wall, wall_direct, qpos, mu_p, active, self.energy(),
+                      None if self.task is None else self.task.qadr)

@@ -338,19 +338,22 @@ class LiveView:
             self.rows.append(self.sim.step())
 
     def _current(self):
-        """(rows so far, latest row, FAM pressure now, limb joint positions or None)."""
+        """(rows so far, latest row, FAM pressure now, limb joint positions or None, MU
+        pressures or None)."""
         if self.replay is not None:
             data = self.replay["data"]
             k = self.replay_tick
             q = self.replay.get("limb_qpos")
             limb = None if q is None else (q[k, : q.shape[1] // 2], q[k, q.shape[1] // 2:])
-            return data[: k + 1], data[k], self.replay["pressure"][k], limb
+            return data[: k + 1], data[k], self.replay["pressure"][k], limb, None
         rows = np.array(self.rows) if self.rows else np.array([self.sim.sample()])
         k = max(self.sim.tick - 1, 0)
         p = self.sim.pressure[min(k, len(self.sim.pressure) - 1)]
+        mu_p = None
         if self.sim.case.bundle.mu_fams or self.sim.task is not None:
-            p = max(self.sim.mu_pressures())
-        return rows, rows[-1], p, self.sim.limb_qpos()
+            mu_p = self.sim.mu_pressures()
+            p = max(mu_p)
+        return rows, rows[-1], p, self.sim.limb_qpos(), mu_p
 
     def _loop(self) -> None:
         frame = 1.0 / FRAME_HZ
@@ -384,8 +387,7 @@ class LiveView:
                     self._anchor = None
             now = time.perf_counter()
             if now >= next_frame:
-                rows, row, p, limb = self._current()
-                mu_p = self.sim.mu_pressures() if self.replay is None and self.sim.case.bundle.mu_fams else None
+                rows, row, p, limb, mu_p = self._current()
                 with self.server.atomic():
                     self.rig_scene.show(row, p, limb, mu_p)
                 frames += 1
