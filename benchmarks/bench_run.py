@@ -10,8 +10,7 @@ ratios compare timings of the same moment on a shared machine):
   - bare mj_step: the same rig model stepped along the same trajectory, in compiled code, by
     nothing but mj_step (the recorded pressure and valve command held over each tick): the
     floor any emulation loop on this model and step could reach;
-and finally the whole `famsim run scenes/paper_table1.yaml` (9 cases, figures included) as a
-user runs it. JIT compiles are warmed up first and not counted. Targets (issue 11): compiled
+(the whole `famsim run`, on all cores: bench_main_job.py). JIT compiles are warmed up first and not counted. Targets (issue 11): compiled
 emulation >= 0.9x bare mj_step, a compiled case >= 40x real time at h = 2e-4 s.
 
     python benchmarks/bench_run.py
@@ -21,9 +20,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -32,7 +28,6 @@ import numpy as np
 from numba import njit
 
 from famsim.physics import callbacks
-from famsim.config.paths import scene_path
 from famsim.config.scene import CaseConfig, ControllerConfig, CylinderConfig, LoadConfig, SimConfig
 from famsim.errors import SceneError
 from famsim.sim.simulation import Simulation
@@ -143,16 +138,7 @@ def main() -> None:
                   f"{r['compiled case cpu']:>8.1f} {r['bare case cpu']:>6.1f} "
                   f"{t['bare case cpu'] / t['compiled case cpu']:>6.2f}x "
                   f"{t['python case cpu'] / t['compiled case cpu']:>5.2f}x")
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "famsim", "run", str(scene_path("paper_table1.yaml")), "--out", tmp + "/t1"]
-        subprocess.run(cmd, check=True, capture_output=True)  # warm the numba disk cache
-        walls = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True)
-            walls.append(time.perf_counter() - t0)
-    print(f"\nfamsim run scenes/paper_table1.yaml (9 cases x 3 s, figures): "
-          f"{min(walls):.2f} s wall (best of 3; {', '.join(f'{w:.2f}' for w in walls)})")
+    print("\nthe whole `famsim run` on all cores: benchmarks/bench_main_job.py")
 
 
 if __name__ == "__main__":

@@ -184,19 +184,16 @@ def test_a_failing_disk_ends_in_one_line_and_leaves_the_previous_run(tmp_path, m
     path = scene(tmp_path)
     assert cli.main(["run", str(path), "--out", "out"]) == 0
     before = tree(tmp_path / "out")
-    written = []
 
     def write_csv(rec, dest):  # the disk fills (or turns read-only) at the second case's CSV
-        if written:
+        if dest.name == "b.csv":  # (by name: the cases run in worker processes)
             raise OSError(code, os.strerror(code))
-        written.append(dest)
         dest.write_text("t\n")
 
     monkeypatch.setattr("famsim.apps.runner.write_csv", write_csv)
     capsys.readouterr()
     assert cli.main(["run", str(path), "--out", "out"]) == 2
     assert capsys.readouterr().err == f"famsim: error: out: cannot write: {os.strerror(code)}\n"
-    assert written and not written[0].exists()  # the half-written folder is gone
     assert sorted(os.listdir(tmp_path)) == ["out", "two.yaml"] and tree(tmp_path / "out") == before
 
 

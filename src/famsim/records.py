@@ -50,28 +50,35 @@ class Record:
         return self.data[:, COLUMNS.index(name)]
 
 
-def table(rec: Record) -> tuple[tuple[str, ...], np.ndarray]:
-    """The record's columns and their rows, as the CSV and the npz hold them: :data:`COLUMNS`,
+def table(rec: Record, rows: slice = slice(None)) -> tuple[tuple[str, ...], np.ndarray]:
+    """The record's columns and their ``rows``, as the CSV and the npz hold them: :data:`COLUMNS`,
     then the FAM pressure (``P_fam``, one FAM under a pressure input) or each motor unit's
     (``P_mu1``, ...; bundles and tasks), then a limb's joint positions, emulated and desired
     (``q_act:<joint>``, ``q_des:<joint>``; ``<joint>[i]`` for a ball or free joint's entries)."""
-    names, parts = list(COLUMNS), [rec.data]
+    names, parts = list(COLUMNS), [rec.data[rows]]
     n = len(rec.data)
     if rec.mu_pressure is not None:
         names += [f"P_mu{j + 1}" for j in range(rec.mu_pressure.shape[1])]
-        parts.append(rec.mu_pressure)
+        parts.append(rec.mu_pressure[rows])
     elif rec.pressure is not None:
         names.append("P_fam")
-        parts.append(np.asarray(rec.pressure[:n]).reshape(n, 1))
+        parts.append(np.asarray(rec.pressure[:n])[rows].reshape(-1, 1))
     if rec.limb_qpos is not None:
         names += [f"q_{side}:{q}" for side in ("act", "des") for q in rec.qpos_names]
-        parts.append(rec.limb_qpos)
+        parts.append(rec.limb_qpos[rows])
     return tuple(names), np.hstack(parts)
 
 
+CSV_CHUNK = 10_000
+"""Rows written at a time: the CSV of a long run never needs a second copy of its record."""
+
+
 def write_csv(rec: Record, path: Path) -> None:
-    names, rows = table(rec)
-    np.savetxt(path, rows, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    with open(path, "w") as f:
+        for start in range(0, len(rec.data), CSV_CHUNK):
+            names, rows = table(rec, slice(start, start + CSV_CHUNK))
+            np.savetxt(f, rows, delimiter=",", header=",".join(names) if start == 0 else "", comments="",
+                       fmt="%.9g")
 
 
 def save_recording(path: Path, case: CaseConfig, rec: Record, dt: float) -> None:

@@ -1,6 +1,6 @@
 """Command line.
 
-``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff|external] [--set KEY=VALUE ...]``
+``famsim run [SCENE] [--out DIR] [--case NAME] [--controller pi|pi_ff|external] [--set KEY=VALUE ...] [--workers N]``
 ``famsim sweep SCENE --set KEY=VALUES [--set ...] [--case NAME] [--workers N] [--out DIR]``
 ``famsim view [SCENE] [--case NAME] [--controller ...] [--host 127.0.0.1] [--port 8080] [--replay FILE]``
 ``famsim characterize SCENE [--case NAME] [--out DIR]``
@@ -170,7 +170,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         run_scene(scene, out, cases, on_case=on_case, record=args.record,
-                  on_record=(lambda *r: filmed.append(r)) if args.video else None)
+                  on_record=(lambda *r: filmed.append(r)) if args.video else None, workers=args.workers)
     except DivergenceError as exc:
         gate.report_divergence(args.junit, scene.name, done, cases[len(done)], str(exc))
         raise
@@ -323,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--video", metavar="FILE.mp4",
                      help="render each case offscreen to FILE.mp4 (several cases: FILE_<case>.mp4)")
     run.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    run.add_argument("--workers", type=int, help="processes for the cases (default: all cores; 1: in this one)")
     gate.add_arguments(run)
     run.add_argument("--yes", action="store_true", help="run even if estimated to take over 10 min")
     run.set_defaults(func=cmd_run)

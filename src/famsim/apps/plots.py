@@ -1,9 +1,16 @@
-"""Figures of recorded runs (matplotlib, headless). Reads recorded arrays only."""
+"""Figures of recorded runs (matplotlib, headless). Reads recorded arrays only.
+
+Layouts are fixed fractions of the figure rather than ``tight_layout`` (which measured every tick
+label of a 3 x 3 overview twice: half its drawing time), and a trace longer than a figure has
+pixels is drawn from its envelope (:func:`thin`), so that a long run's figure costs no more time
+or memory than a short one's and looks the same.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -46,14 +53,53 @@ def fitted_end(rec: Record) -> float:
     return float(min(t[-1], max(1.5 * max(times), 0.1)))
 
 
-def _position_axes(ax, rec: Record, title: str, nrmse: float) -> None:
-    t = rec["t"]
-    ax.plot(t, 1e3 * rec["x_des"], **_DES)
-    ax.plot(t, 1e3 * rec["x_act"], **_ACT)
-    ax.set_title(f"{title}\nNRMSE {100 * nrmse:.2f} %", fontsize=9)
+THIN_POINTS = 2000
+"""Buckets a trace is thinned to (each keeps its minimum and maximum): more than a figure's width
+in pixels at the sizes here."""
+
+
+def thin(t: np.ndarray, *ys: np.ndarray, n: int = THIN_POINTS) -> tuple[np.ndarray, ...]:
+    """``t`` and each of ``ys`` at the samples that draw the same lines at ``n`` pixels' width: in
+    each of ``n`` equal buckets of samples, its first and the lowest and highest of every trace (so
+    peaks, steps and the envelope of fast oscillation survive), and the samples past the last
+    bucket. Short traces come back as they are."""
+    if len(t) <= 4 * n:
+        return (t, *ys)
+    b = len(t) // n
+    starts = np.arange(n) * b
+    keep = [starts, np.arange(n * b, len(t)), [len(t) - 1]]
+    for y in ys:
+        blocks = y[:n * b].reshape(n, b)
+        keep += [starts + np.argmin(blocks, axis=1), starts + np.argmax(blocks, axis=1)]
+    idx = np.unique(np.concatenate(keep))
+    return (t[idx], *(y[idx] for y in ys))
+
+
+@dataclass(frozen=True)
+class Trace:
+    """What the overview draws of a case: its thinned positions and where its time axis ends (small
+    enough to come back from a worker process)."""
+
+    title: str
+    nrmse: float
+    t: np.ndarray
+    x_des: np.ndarray
+    x_act: np.ndarray
+    end: float
+
+
+def trace(rec: Record, title: str, nrmse: float) -> Trace:
+    t, x_des, x_act = thin(rec["t"], rec["x_des"], rec["x_act"])
+    return Trace(title, nrmse, t, x_des, x_act, fitted_end(rec))
+
+
+def _position_axes(ax, tr: Trace) -> None:
+    ax.plot(tr.t, 1e3 * tr.x_des, **_DES)
+    ax.plot(tr.t, 1e3 * tr.x_act, **_ACT)
+    ax.set_title(f"{tr.title}\nNRMSE {100 * tr.nrmse:.2f} %", fontsize=9)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("x, FAM contraction (mm)")
-    ax.set_xlim(float(t[0]), fitted_end(rec))
+    ax.set_xlim(float(tr.t[0]), tr.end)
     ax.grid(alpha=0.3)
 
 
@@ -62,37 +108,40 @@ def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
     above the traces, the time axis fitted to the response."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True,
                                      gridspec_kw={"height_ratios": [3, 1]})
-    _position_axes(ax, rec, title, nrmse)
-    ax.plot(rec["t"], 1e3 * rec["x_ref"], **_REF)
+    fig.subplots_adjust(left=0.11, right=0.97, top=0.87, bottom=0.1, hspace=0.08)
+    _position_axes(ax, trace(rec, title, nrmse))
+    ax.plot(*thin(rec["t"], 1e3 * rec["x_ref"]), **_REF)
     ax.set_title("")
     fig.suptitle(f"{title}   NRMSE {100 * nrmse:.2f} %", fontsize=10)
     ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False)
     ax.set_xlabel("")
-    ax_err.plot(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"]), color="tab:red", lw=1.0)
+    ax_err.plot(*thin(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"])), color="tab:red", lw=1.0)
     ax_err.set_ylabel(_ERR_LABEL)
     ax_err.set_xlabel("t (s)")
     ax_err.grid(alpha=0.3)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def overview_figure(items: Sequence[tuple[str, Record, float]], scene: str, path: Path) -> None:
+def overview_figure(items: Sequence[Trace], scene: str, path: Path) -> None:
     """Grid of desired vs. actual, three cases a row (Table 1: one row per mass), each time axis
     fitted to its response, one legend for all."""
     n = len(items)
     cols = min(3, n)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.0 * rows + 0.5), squeeze=False)
-    for ax, (title, rec, nrmse) in zip(axes.flat, items, strict=False):
-        _position_axes(ax, rec, title, nrmse)
+    height = 3.0 * rows + 0.5
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, height), squeeze=False)
+    # fixed margins in inches: title and legend above, axis labels left and below
+    fig.subplots_adjust(left=0.75 / (4.4 * cols), right=1 - 0.15 / (4.4 * cols), top=1 - 1.05 / height,
+                        bottom=0.5 / height, wspace=0.3, hspace=0.62 * rows / max(rows, 1))
+    for ax, tr in zip(axes.flat, items, strict=False):
+        _position_axes(ax, tr)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.suptitle(f"{scene}: desired vs. emulated FAM contraction", fontsize=11)
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0 - 0.35 / fig.get_figheight()),
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0 - 0.35 / height),
                ncol=2, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 1.0 - 0.55 / fig.get_figheight()))
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

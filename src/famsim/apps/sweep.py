@@ -13,7 +13,6 @@ Runs are seeded and independent, so results do not depend on the number of worke
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import csv
 import dataclasses
 import hashlib
@@ -21,13 +20,12 @@ import itertools
 import json
 import io
 import os
-import signal
 from pathlib import Path
 
 from tqdm import tqdm
 
-from famsim.apps.outputs import (INTERRUPTS, Mark, check_out, deferred_signals, read_mark, write_atomic,
-                                 write_mark, writing)
+from famsim.apps.outputs import Mark, check_out, deferred_signals, read_mark, write_atomic, write_mark, writing
+from famsim.apps.pool import processes
 from famsim.apps.ranking import Rank, figure
 from famsim.config.scene import CaseConfig, Scene, build, load_scene
 from famsim.config.values import scalar
@@ -129,39 +127,9 @@ def _write_results(out: Path, runs: list[tuple[CaseConfig, dict]]) -> int:
     return len(rows)
 
 
-def _worker_signals() -> None:
-    """In a worker: the parent alone answers Ctrl-C and hang-ups (it ends the workers), and
-    SIGTERM kills as usual (a forked worker would otherwise inherit the CLI's handler)."""
-    for s in INTERRUPTS:
-        signal.signal(s, signal.SIG_DFL if s == signal.SIGTERM else signal.SIG_IGN)
-
-
-def _stop(pool: cf.ProcessPoolExecutor) -> None:
-    """Drop the runs not started and end the running ones now: an interrupted sweep neither waits
-    for its workers nor leaves them behind."""
-    procs = list((pool._processes or {}).values())  # no public handle before Python 3.14
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        p.terminate()
-    for p in procs:
-        p.join(2.0)
-        if p.is_alive():
-            p.kill()
-            p.join()
-
-
 def _local(todo: list[CaseConfig], workers: int):
     """(case, summary) as local worker processes finish them."""
-    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)
-    try:
-        futures = {pool.submit(run_one, c): c for c in todo}
-        for fut in cf.as_completed(futures):
-            yield futures[fut], fut.result()
-    except BaseException:  # an interrupt, a worker's error, or the caller closing the generator
-        with deferred_signals():
-            _stop(pool)
-        raise
-    pool.shutdown()
+    return processes(run_one, todo, workers)
 
 
 def _ray(todo: list[CaseConfig], address: str | None):

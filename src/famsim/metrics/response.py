@@ -85,6 +85,17 @@ def response_metrics(t: np.ndarray, x: np.ndarray, still: float = 0.0,
             "zeta_app": zeta, "wn_app": wn}
 
 
+def _aligned(x: np.ndarray, to: int = 64) -> np.ndarray:
+    """``x`` copied to an address that is a multiple of ``to`` bytes: BLAS's dot product sums in an
+    order that depends on where its operands start, so that the same record would otherwise give
+    delays a few ulp apart from one run to the next as the allocator places the arrays."""
+    buf = np.empty(len(x) + to // x.itemsize, dtype=x.dtype)
+    start = (-buf.ctypes.data % to) // x.itemsize
+    out = buf[start:start + len(x)]
+    out[:] = x
+    return out
+
+
 def delay_s(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray, max_lag_s: float = 0.05) -> float:
     """Lag of x_act behind x_des (s, > 0 = actual lags) maximizing their cross-correlation
     (Pearson over the overlap, parabolic refinement around the best sample lag).
@@ -94,8 +105,8 @@ def delay_s(t: np.ndarray, x_act: np.ndarray, x_des: np.ndarray, max_lag_s: floa
     dt = float(t[1] - t[0])
     n = len(t)
     max_lag = min(int(round(max_lag_s / dt)), n // 2)
-    a = x_act - x_act.mean()
-    b = x_des - x_des.mean()
+    a = _aligned(x_act - x_act.mean())
+    b = _aligned(x_des - x_des.mean())
     lags = np.arange(-max_lag, max_lag + 1)
     corr = np.empty(len(lags))
     for j, lag in enumerate(lags):

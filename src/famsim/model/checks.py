@@ -19,6 +19,7 @@ from famsim.errors import ModelError, SceneError, brief
 from famsim.model.build import build_direct, direct_rest, is_limb
 from famsim.model.parameters import cylinder_vector, fam_vector
 from famsim.model.variants import cylinder_variant, mu_variant
+from famsim.records import COLUMNS, MAX_BYTES
 
 
 def stable_step(case: CaseConfig) -> float:
@@ -43,6 +44,26 @@ def spool_step_bound(zeta: float) -> float:
     return 2.0 * zeta if zeta <= 1.0 else 2.0 / (zeta + math.sqrt(zeta * zeta - 1.0))
 
 
+def record_bytes(case: CaseConfig) -> int:
+    """The memory a run's record takes: its rows (:data:`~famsim.records.COLUMNS`), the pressure
+    input, the two sensors' noise and a bundle's MU pressures, 8 bytes each a tick (a limb's joint
+    positions add theirs)."""
+    width = len(COLUMNS) + 3 + len(case.bundle.mu_fams)
+    return 8 * width * (case.n_ticks + 1)
+
+
+def check_record_size(case: CaseConfig, source: str, key: str) -> None:
+    """A run is held in memory whole (its metrics read every tick): refuse, before it starts, one
+    whose record would pass the size a recording is read back at (:data:`~famsim.records.MAX_BYTES`)."""
+    size = record_bytes(case)
+    if size > MAX_BYTES:
+        longest = MAX_BYTES / size * case.sim.duration
+        raise SceneError(source, f"{key}.sim.duration",
+                         f"{case.sim.duration:g} s at controller.rate_hz {case.controller.rate_hz:g} records "
+                         f"{case.n_ticks + 1:.3g} ticks, {size / 1e9:.2f} GB in memory; allowed: up to "
+                         f"{MAX_BYTES / 1e9:.2f} GB (sim.duration <= {math.floor(longest):g} s at this rate)")
+
+
 def check_case(case: CaseConfig, source: str = "<config>", key: str = "case") -> None:
     """Every check of a case (SceneError naming ``source`` and ``key`` if one fails)."""
     validate_case(case, source, key)
@@ -52,6 +73,7 @@ def check_case(case: CaseConfig, source: str = "<config>", key: str = "case") ->
         except ValueError as exc:  # fit coefficients that give no continuous kappa model
             where = f"bundle.mu_fam[{j}]" if case.bundle.mu_fam else "fam"
             raise SceneError(source, f"{key}.{where}.eps_fit", str(exc)) from None
+    check_record_size(case, source, key)
     h = case.sim.timestep
     h_mu = mu_variant(case.bundle).stable_step(case)
     if h >= h_mu:

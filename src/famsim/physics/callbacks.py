@@ -132,6 +132,12 @@ def _compiled():
                    o["actuator_velocity"], o["actuator_user"], o["actuator_actadr"], kernels_stamp())
 
 
+def warm() -> None:
+    """Load the cfuncs now (about a second from numba's cache): before forking workers, so that
+    each inherits them instead of loading them again."""
+    _compiled()
+
+
 def _cfuncs(n_words: int, o_act: int, o_act_dot: int, o_ctrl: int, o_len: int, o_vel: int, o_user: int,
             o_adr: int, stamp: int):
     @cfunc(_SIG, cache=True)

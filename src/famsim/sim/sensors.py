@@ -57,7 +57,7 @@ class LoadCell:
     def __init__(self, noise_rms: float, full_scale: float, tare: float, cutoff_hz: float | None,
                  dt: float, rng: np.random.Generator, n: int) -> None:
         self.full_scale, self.tare = full_scale, tare
-        self.noise = (rng.standard_normal(n) * noise_rms).tolist() if noise_rms > 0 else [0.0] * n
+        self.noise = _noise(rng, noise_rms, n)
         self.filter = Butterworth2(cutoff_hz, dt) if cutoff_hz else None
 
     def reset(self) -> None:
@@ -65,7 +65,7 @@ class LoadCell:
             self.filter.reset()
 
     def read(self, tick: int, force: float) -> float:
-        f = force + self.noise[tick]
+        f = force + self.noise.item(tick)
         fs = self.full_scale
         if f > fs:
             f = fs
@@ -77,7 +77,14 @@ class LoadCell:
 
 class Lvdt:
     def __init__(self, noise_rms: float, rng: np.random.Generator, n: int) -> None:
-        self.noise = (rng.standard_normal(n) * noise_rms).tolist() if noise_rms > 0 else [0.0] * n
+        self.noise = _noise(rng, noise_rms, n)
 
     def read(self, tick: int, x: float) -> float:
-        return x + self.noise[tick]
+        return x + self.noise.item(tick)
+
+
+def _noise(rng: np.random.Generator, rms: float, n: int) -> np.ndarray:
+    """A sensor's noise at every tick, drawn up front from the case's seeded generator (none
+    drawn when ``rms`` is 0). An array, 8 bytes a tick, read as Python floats with ``item``: as
+    fast in the tick loop as a list, a quarter of its memory."""
+    return rng.standard_normal(n) * rms if rms > 0 else np.zeros(n)

@@ -116,8 +116,8 @@ class Simulation:
         self.load_cell = LoadCell(s.load_cell_noise, s.load_cell_full_scale, load_cell_tare(case),
                                   s.filter_hz, self.dt, rng, n)
         self.lvdt = Lvdt(s.lvdt_noise, rng, n)
-        # The pressure input at every tick, as Python floats (the tick loop reads one a tick).
-        self.pressure = [pressure_at(case.pressure, k * self.dt) for k in range(n)]
+        # The pressure input at every tick (the tick loop reads one a tick, with ``item``).
+        self.pressure = np.array([pressure_at(case.pressure, k * self.dt) for k in range(n)])
         # Last: an external controller binds its port here (close() releases it).
         self.controller = make_controller(case, self.cyl, self.dt, key=f"{case.name}.controller.type")
         self._builtin = isinstance(self.controller, PositionController)
@@ -301,7 +301,7 @@ class Simulation:
             for a, mu in zip(i.fams, self._mu_of, strict=True):
                 self._ctrl[a] = self._p_cmd[mu]
         elif self.task is None:
-            p = self.pressure[self.tick]
+            p = self.pressure.item(self.tick)
             for a in i.fams:  # every MU follows the pressure input together
                 self._ctrl[a] = p
         else:  # the task's force demand, shared out among the MUs by the recruitment controller
@@ -346,7 +346,7 @@ class Simulation:
             for a, mu in zip(self._direct_fams, self._mu_of, strict=True):
                 ctrl[a] = self._p_cmd[mu]
         elif self.task is None:
-            p = self.pressure[self.tick]
+            p = self.pressure.item(self.tick)
             for a in self._direct_fams:
                 ctrl[a] = p
         else:  # the desired system runs the same task and recruitment on its own state
@@ -453,7 +453,7 @@ class Simulation:
         wall = time.perf_counter() - t0 - self._twin_wall
         return Record(data, self.hit_end_stop, wall, self._twin_wall, trace.qpos, trace.mu_pressure,
                       trace.active, self.energy(), None if self.task is None else self.task.qadr,
-                      np.asarray(self.pressure), None if self._builtin else self.controller.report(),
+                      self.pressure.copy(), None if self._builtin else self.controller.report(),
                       qpos_names(self.direct_model) if self.limb else None)
 
     def _run_compiled(self, data: np.ndarray, trace: _Trace) -> None:
