@@ -6,7 +6,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.signal import max_len_seq
 
 from famsim.config.profile import load_profile
 from famsim.config.scene import PressureConfig
@@ -72,6 +71,10 @@ def _multisine(f1: float, f2: float, seed: int) -> tuple[np.ndarray, np.ndarray,
 
 @functools.lru_cache(maxsize=8)
 def _steps(f1: float, f2: float, seed: int) -> np.ndarray:
+    # scipy.signal takes longer to import (~0.6 s) than famsim's whole start-up beside it: only
+    # a `steps` excitation pays for it
+    from scipy.signal import max_len_seq
+
     bits = max(2, math.ceil(math.log2(STEP_HOLDS_PER_F2 * f2 / f1 + 1.0)))
     sequence = 2.0 * max_len_seq(bits)[0] - 1.0
     return np.roll(sequence, -(seed % len(sequence)))
