@@ -17,7 +17,8 @@ TOP = ("famsim", "famsim.__main__", "famsim.__init__")
 # The one kind of deferred import allowed: the CLI loading a heavy leaf application only for the
 # command that needs it (no cycle is involved; nothing imports these back).
 DEFERRED = {("famsim.apps.cli", "famsim.apps.view"): "viser and trimesh take ~4 s to import",
-            ("famsim.apps.cli", "famsim.apps.video"): "MuJoCo's offscreen renderer, only for --video"}
+            ("famsim.apps.cli", "famsim.apps.video"): "MuJoCo's offscreen renderer, only for --video",
+            ("famsim.apps.cli", "famsim.apps.frf"): "scipy.signal takes ~0.6 s to import, half of famsim run's start-up"}
 
 
 def _module(path: Path) -> str:

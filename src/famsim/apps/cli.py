@@ -31,7 +31,6 @@ from famsim import __version__
 from famsim.apps import gate
 from famsim.apps.budget import check_run, check_sweep, check_sweep_size
 from famsim.apps.characterize import characterize_scene
-from famsim.apps.frf import FRF_HEADER, FrfOptions, frf_row, frf_runs, parse_band, run_frf
 from famsim.apps.outputs import INTERRUPTS, Mark, check_out, default_out
 from famsim.apps.runner import run_mark, run_scene
 from famsim.apps.ranking import Rank, best_lines
@@ -276,6 +275,8 @@ def cmd_characterize(args) -> int:
 
 
 def cmd_frf(args: argparse.Namespace) -> int:
+    from famsim.apps.frf import FRF_HEADER, FrfOptions, frf_row, frf_runs, parse_band, run_frf  # scipy.signal
+
     scene = _load(args.scene)
     sets = parse_sets(args.set or [])
     if args.controller:
