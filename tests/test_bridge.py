@@ -22,12 +22,13 @@ import pytest
 from conftest import Served, builtin_loop, case, external
 from famsim import bridge
 from famsim.apps import cli
-from famsim.bridge import (COMMAND_SIZE, MEASUREMENT_SIZE, Command, Malformed, Measurement, WrongVersion,
+from famsim.bridge import (COMMAND_SIZE, Client, MEASUREMENT_SIZE, Command, Malformed, Measurement, WrongVersion,
                            pack_command, pack_measurement, parse_url, unpack_command, unpack_measurement)
-from famsim.config.scene import load_scene
+from famsim.config.scene import BridgeConfig, load_scene
 from famsim.errors import BridgeError
 from famsim.metrics.response import emulation_metrics
 from famsim.records import COLUMNS, write_csv
+from famsim.sim.external import ExternalController
 from famsim.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,6 +52,35 @@ def test_packet_layout_is_the_documented_one():
     assert struct.unpack_from("<2d", cmd, 32) == (3e5, 4e5)
     assert unpack_command(cmd, 2) == (7, bridge.PRESSURE | bridge.X_REF, Command(-2.5, (3e5, 4e5), 0.012))
     assert unpack_command(pack_command(9, Command(1.0)), 1) == (9, 0, Command(1.0))
+
+
+def test_both_ends_send_the_packets_of_pack_measurement_and_pack_command():
+    """The ends pack in place (famsim's measurement, the client's bare valve command): the same
+    bytes as the module functions, a bundle's pressures included; a bare command after one with
+    pressures has none left over. A reply beyond the valve's rated input comes back saturated."""
+    ec = ExternalController(BridgeConfig(url="udp://127.0.0.1:0"), 0.001, 10.0, n_mu=2)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as target:
+        target.settimeout(5.0)
+        target.connect(ec.address)
+        target.send(bridge.pack_hello())
+        target.send(pack_command(7, Command(25.0)))  # queued before the measurement: read at once
+        assert ec.command(M) == Command(10.0)
+        assert target.recv(MEASUREMENT_SIZE + 1) == pack_measurement(M)
+    ec.close()
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as famsim:
+        famsim.settimeout(5.0)
+        famsim.bind(("127.0.0.1", 0))
+        with Client(f"udp://127.0.0.1:{famsim.getsockname()[1]}", timeout_s=5.0) as client:
+            famsim.sendto(pack_measurement(M), client.sock.getsockname())
+            assert client.recv_measurement() == M
+            for out in (1.5, Command(-2.5, (3e5, 4e5), 0.012), -2, Command(3.0)):
+                client.send_command(out)
+                while (got := famsim.recv(COMMAND_SIZE + 1)) == bridge.pack_hello():
+                    pass
+                assert got == pack_command(7, bridge.as_command(out))
+            famsim.sendto(pack_measurement(M, bridge.END), client.sock.getsockname())
+            assert client.recv_measurement() is None
 
 
 @pytest.mark.parametrize("packet", [

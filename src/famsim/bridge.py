@@ -19,7 +19,9 @@ Protocol version 1, every field little-endian, fixed size (README, "Your own con
 from __future__ import annotations
 
 import math
+import os
 import re
+import select
 import socket
 import struct
 import time
@@ -47,8 +49,14 @@ PRESSURE = 0x2  # p_mu holds the MU pressure commands (else the scene's pressure
 X_REF = 0x4  # x_ref holds the emulated load's position as the controller integrates it
 _COMMAND_FLAGS = HELLO | PRESSURE | X_REF
 
+# How long a waiting end of the bridge polls its socket before it sleeps in the kernel, s: a
+# lock-step round trip and famsim's tick are a few tens of microseconds each (benchmarks/bench_bridge.py)
+SPIN_S = 200e-6
+_yield = getattr(os, "sched_yield", lambda: None)  # not on Windows
+
 _MEASUREMENT = struct.Struct(MEASUREMENT_FORMAT)
 _COMMAND = struct.Struct(COMMAND_FORMAT)
+_COMMAND_HEAD = struct.Struct(COMMAND_FORMAT[:-3])  # the command up to p_mu (32 bytes)
 _URL = re.compile(r"udp://(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})")
 
 
@@ -116,13 +124,14 @@ def pack_measurement(m: Measurement, flags: int = 0) -> bytes:
                              m.x, m.p_a, m.p_b, m.x_ref, m.v_ref, m.a_ref, *m.p_mu, *(0.0,) * (MAX_MU - n))
 
 
-def unpack_measurement(data: bytes) -> tuple[int, Measurement]:
+def unpack_measurement(data: bytes | bytearray | memoryview) -> tuple[int, Measurement]:
     """(flags, measurement); :class:`Malformed` or :class:`WrongVersion` otherwise."""
     _head(data, MEASUREMENT_SIZE, MEASUREMENT_MAGIC)
-    _, _, flags, seq, n, _, t, dt, force, x, p_a, p_b, x_ref, v_ref, a_ref, *p = _MEASUREMENT.unpack(data)
+    v = _MEASUREMENT.unpack(data)
+    n = v[4]
     if n > MAX_MU:
         raise Malformed(f"n_mu {n} > {MAX_MU}")
-    return flags, Measurement(seq, t, dt, force, x, p_a, p_b, tuple(p[:n]), x_ref, v_ref, a_ref)
+    return v[2], Measurement(v[3], v[6], v[7], v[8], v[9], v[10], v[11], v[15:15 + n], v[12], v[13], v[14])
 
 
 def pack_command(seq: int, cmd: Command, flags: int = 0) -> bytes:
@@ -165,13 +174,21 @@ class Client:
     it yourself: :meth:`recv_measurement` (None once famsim ends the run), :meth:`send_command`.
     Until famsim's first measurement arrives the client says hello every 0.1 s, so either side
     may start first; ``timeout_s`` bounds every wait (then :class:`~famsim.errors.BridgeError`).
+
+    During a run the client polls for the next measurement for up to ``spin_s`` before it
+    sleeps in the kernel: a process that slept is woken late (tens of microseconds, more on a
+    virtual machine whose idle CPUs halt), while famsim's next lock-step tick comes a few tens of
+    microseconds after the reply. Between polls it yields the CPU to any other process that
+    wants it. ``spin_s=0`` always sleeps.
     """
 
-    def __init__(self, url: str = DEFAULT_URL, timeout_s: float = 30.0) -> None:
-        self.url, self.timeout_s = url, timeout_s
+    def __init__(self, url: str = DEFAULT_URL, timeout_s: float = 30.0, spin_s: float = SPIN_S) -> None:
+        self.url, self.timeout_s, self.spin_s = url, timeout_s, spin_s
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.connect(parse_url(url))  # famsim's packets only; ICMP errors reach us
         self._buf = bytearray(MEASUREMENT_SIZE + 1)  # one byte more: an oversized packet shows
+        self._view = memoryview(self._buf)
+        self._out = bytearray(COMMAND_SIZE)  # a bare valve command: no pressures, so p_mu stays 0
         self._seq = 0
         self._running = False
 
@@ -188,23 +205,11 @@ class Client:
         """The next measurement of the run; None when famsim ends it."""
         deadline = time.monotonic() + self.timeout_s
         while True:
-            left = deadline - time.monotonic()
-            if left <= 0.0:
-                raise BridgeError(f"{self.url}: no measurement from famsim for {self.timeout_s:g} s")
-            if not self._running:
-                self._send(pack_hello())
-            self.sock.settimeout(min(left, 0.1) if not self._running else left)
-            try:
-                n = self.sock.recv_into(self._buf)
-            except TimeoutError:
-                continue
-            except ConnectionRefusedError:  # nobody bound there (yet, or any more)
-                if self._running:
-                    raise BridgeError(f"{self.url}: famsim went away") from None
-                time.sleep(min(0.1, max(0.0, left)))
+            n = self._next_packet(deadline) if self._running else self._hello_packet(deadline)
+            if n < 0:
                 continue
             try:
-                flags, m = unpack_measurement(bytes(self._buf[:n]))
+                flags, m = unpack_measurement(self._view[:n])
             except WrongVersion as exc:
                 raise BridgeError(f"{self.url}: famsim speaks {exc}") from None
             except Malformed:
@@ -212,17 +217,62 @@ class Client:
             if flags & END:
                 self._running = False
                 return None
-            self._running, self._seq = True, m.tick
+            if not self._running:
+                self.sock.setblocking(False)  # from now on every wait is _next_packet's
+                self._running = True
+            self._seq = m.tick
             return m
+
+    def _hello_packet(self, deadline: float) -> int:
+        """Say hello, wait up to 0.1 s for famsim's packet: its size, or -1 (none yet)."""
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            raise BridgeError(f"{self.url}: no measurement from famsim for {self.timeout_s:g} s")
+        self._send(pack_hello())
+        self.sock.settimeout(min(left, 0.1))
+        try:
+            return self.sock.recv_into(self._buf)
+        except TimeoutError:
+            return -1
+        except ConnectionRefusedError:  # nobody bound there (yet, or any more)
+            time.sleep(min(0.1, max(0.0, left)))
+            return -1
+
+    def _next_packet(self, deadline: float) -> int:
+        """A run's next packet (non-blocking socket): polled for up to spin_s, then waited for
+        in select() until ``deadline`` (monotonic time). Its size."""
+        sock, buf = self.sock, self._buf
+        spin_until = time.perf_counter() + self.spin_s
+        while True:
+            try:
+                return sock.recv_into(buf)
+            except BlockingIOError:
+                pass
+            except ConnectionRefusedError:  # an ICMP "port unreachable": famsim's port is closed
+                raise BridgeError(f"{self.url}: famsim went away") from None
+            if time.perf_counter() < spin_until:
+                _yield()
+                continue
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                raise BridgeError(f"{self.url}: no measurement from famsim for {self.timeout_s:g} s")
+            select.select((sock,), (), (), left)
 
     def send_command(self, command: float | Command, seq: int | None = None) -> None:
         """Answer the last measurement (or the one of tick ``seq``)."""
-        self._send(pack_command(self._seq if seq is None else seq, as_command(command)))
+        seq = self._seq if seq is None else seq
+        if isinstance(command, Command):
+            self._send(pack_command(seq, command))
+        else:  # a bare valve command: packed in place (the same bytes as pack_command's)
+            _COMMAND_HEAD.pack_into(self._out, 0, COMMAND_MAGIC, VERSION, 0, seq & 0xFFFFFFFF, 0, float(command), 0.0)
+            self._send(self._out)
 
-    def _send(self, packet: bytes) -> None:
+    def _send(self, packet: bytes | bytearray) -> None:
         try:
             self.sock.send(packet)
         except ConnectionRefusedError:  # an ICMP error of an earlier packet: nobody bound yet
+            pass
+        except BlockingIOError:  # the send buffer is full: the packet is lost, as on a busy network
             pass
 
     def serve(self, controller: Callable[[Measurement], float | Command | None] | object, runs: int = 1) -> int:
@@ -230,13 +280,13 @@ class Client:
         of None leaves that tick unanswered (to try how famsim copes with a late controller)."""
         command = getattr(controller, "command", controller)
         reset = getattr(controller, "reset", None)
+        recv, send = self.recv_measurement, self.send_command
         ticks = 0
         for _ in range(runs):
-            while (m := self.recv_measurement()) is not None:
+            while (m := recv()) is not None:
                 if m.tick == 0 and reset is not None:
                     reset()
                 if (out := command(m)) is not None:
-                    self.send_command(out)
+                    send(out)
                     ticks += 1
         return ticks
-

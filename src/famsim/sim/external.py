@@ -25,19 +25,27 @@ round-trip latency distribution.
 
 from __future__ import annotations
 
+import gc
+import os
 import select
 import socket
+import struct
 import time
 
 import numpy as np
 
-from famsim.bridge import (COMMAND_SIZE, END, HELLO, Command, Malformed, Measurement, WrongVersion,
+from famsim.bridge import (COMMAND_FORMAT, COMMAND_MAGIC, COMMAND_SIZE, END, HELLO, MEASUREMENT_MAGIC,
+                           MEASUREMENT_SIZE, SPIN_S, VERSION, Command, Malformed, Measurement, WrongVersion,
                            pack_measurement, parse_url, unpack_command)
 from famsim.config.scene import BridgeConfig
 from famsim.errors import BridgeError
 
 _END = pack_measurement(Measurement(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (), 0.0, 0.0, 0.0), END)
 _RING = 256  # send times kept for the latency of replies that come late
+_COMMAND_HEAD = struct.Struct(COMMAND_FORMAT[:-3])  # magic .. x_ref: all a bare valve command uses
+# Real time: sleep until this long before a tick's start, then poll the clock (a sleep ends
+# 50-100 us late: the kernel's timer slack and the wake-up)
+_SLEEP_MARGIN_S = 200e-6
 
 
 class ExternalController:
@@ -56,7 +64,12 @@ class ExternalController:
         self.address: tuple[str, int] = self.sock.getsockname()[:2]
         self.peer: tuple[str, int] | None = None
         self._buf = bytearray(COMMAND_SIZE + 1)  # one byte more: an oversized packet shows
+        self._view = memoryview(self._buf)
+        # A measurement with n_mu pressures, packed in place (the rest of p_mu stays 0)
+        self._out = bytearray(MEASUREMENT_SIZE)
+        self._measurement = struct.Struct(f"<4sHHIHH{9 + n_mu}d")
         self._sent = [(-1, 0.0)] * _RING  # (seq, send time) of recent ticks
+        self._frozen = False  # real time: gc.freeze() done (undone at close)
         self.reset()
 
     @property
@@ -81,6 +94,9 @@ class ExternalController:
 
     def close(self) -> None:
         """End the session: tell the controller the run is over, release the port."""
+        if self._frozen:
+            gc.unfreeze()
+            self._frozen = False
         if self.sock.fileno() < 0:
             return
         if self.peer is not None:
@@ -99,8 +115,14 @@ class ExternalController:
         seq = m.tick & 0xFFFFFFFF
         sent = time.perf_counter()
         self._sent[seq % _RING] = (seq, sent)
+        if len(m.p_mu) == self.n_mu:
+            self._measurement.pack_into(self._out, 0, MEASUREMENT_MAGIC, VERSION, 0, seq, self.n_mu, 0, m.t, m.dt,
+                                        m.force, m.x, m.p_a, m.p_b, m.x_ref, m.v_ref, m.a_ref, *m.p_mu)
+            packet = self._out
+        else:
+            packet = pack_measurement(m)
         try:
-            self.sock.send(pack_measurement(m))
+            self.sock.send(packet)
         except ConnectionRefusedError:
             raise self._gone(m) from None
         except BlockingIOError:
@@ -110,7 +132,7 @@ class ExternalController:
         if reply is not None:
             self.replies += 1
             self._in_row = 0
-            self._heard = time.perf_counter()
+            self._heard = self._got
             self.last = reply
         elif deadline is None:  # lock-step: a miss every timeout
             self._miss(m)
@@ -123,6 +145,12 @@ class ExternalController:
     def _release(self, tick: int) -> float:
         """Real time: sleep until tick's wall-clock start; return its reply's deadline. A tick
         famsim itself starts over a period late (or a jump: reset, restore) re-anchors the clock."""
+        if self._t0 is None and not self._frozen:
+            # The objects alive now (MuJoCo's, numba's, the run's arrays: ~1e5) out of the
+            # collector's view: its young generations then take ~0.1 ms, not several (measured)
+            gc.collect()
+            gc.freeze()
+            self._frozen = True
         now = time.perf_counter()
         if self._t0 is None or tick != self._tick + 1 or now > self._t0 + (tick + 1) * self.dt:
             if self._t0 is not None and tick == self._tick + 1:
@@ -130,25 +158,40 @@ class ExternalController:
             self._t0 = now - tick * self.dt
         self._tick = tick
         start = self._t0 + tick * self.dt
-        if start > now:
-            time.sleep(start - now)
+        if start - now > _SLEEP_MARGIN_S:
+            time.sleep(start - now - _SLEEP_MARGIN_S)
+        while time.perf_counter() < start:
+            pass
         return start + self.dt
 
     def _await(self, m: Measurement, seq: int, until: float) -> Command | None:
-        """The reply to ``seq`` if it comes before ``until`` (perf_counter time). Waits in
-        select(), whose timeout has microseconds (a socket timeout waits in whole milliseconds:
-        a reply due in 0.3 ms would be given up on 1 ms late, and the next tick sent late)."""
-        while (left := until - time.perf_counter()) > 0.0:  # also bounds a flood of junk
+        """The reply to ``seq`` if it comes before ``until`` (perf_counter time). Polls the
+        socket for up to ``SPIN_S`` (a process woken from sleep runs tens of microseconds late),
+        then waits in select(), whose timeout has microseconds (a socket timeout waits in whole
+        milliseconds: a reply due in 0.3 ms would be given up on 1 ms late, and the next tick
+        sent late)."""
+        sock, buf = self.sock, self._buf
+        spin_until = time.perf_counter() + SPIN_S
+        while (left := until - (now := time.perf_counter())) > 0.0:  # also bounds a flood of junk
             try:
-                n = self.sock.recv_into(self._buf)
+                n = sock.recv_into(buf)
             except BlockingIOError:
-                if not select.select((self.sock,), (), (), left)[0]:
+                if now < spin_until:
+                    _yield()
+                elif not select.select((sock,), (), (), left)[0]:
                     return None
                 continue
             except ConnectionRefusedError:
                 raise self._gone(m) from None
+            if n == COMMAND_SIZE:  # the usual reply, a bare valve command within range, read in place
+                magic, version, flags, got, _, u, _ = _COMMAND_HEAD.unpack_from(buf)
+                if got == seq and flags == 0 and magic == COMMAND_MAGIC and version == VERSION and \
+                        -self.u_max <= u <= self.u_max:  # (False for NaN)
+                    self._got = time.perf_counter()
+                    self.latency.append(self._got - self._sent[seq % _RING][1])
+                    return Command(u)
             try:
-                got, flags, cmd = unpack_command(bytes(self._buf[:n]), self.n_mu)
+                got, flags, cmd = unpack_command(self._view[:n], self.n_mu)
             except WrongVersion as exc:
                 raise BridgeError(f"{self.url}: the controller at {_where(self.peer)} speaks {exc}") from None
             except Malformed:
@@ -162,7 +205,8 @@ class ExternalController:
                 if old_seq == got:  # a late reply to a recent tick: its round trip counts too
                     self.latency.append(time.perf_counter() - old_sent)
                 continue
-            self.latency.append(time.perf_counter() - self._sent[seq % _RING][1])
+            self._got = time.perf_counter()
+            self.latency.append(self._got - self._sent[seq % _RING][1])
             if cmd.p_mu is not None and not self.owns_pressure:
                 raise BridgeError(f"{self.url}: the controller sent MU pressures at t = {m.t:.4f} s "
                                   f"(tick {m.tick}), but the task's recruitment sets them")
@@ -222,6 +266,9 @@ class ExternalController:
                 "missed_pct": 100.0 * self.missed_deadlines / self.ticks if self.ticks else 0.0,
                 "overruns": self.overruns, "malformed": self.malformed, "stale": self.stale,
                 "latency_ms": {**pct, "max": float(lat.max())} if lat.size else None}
+
+
+_yield = getattr(os, "sched_yield", lambda: None)  # not on Windows
 
 
 def _where(addr: tuple[str, int] | None) -> str:
