@@ -176,10 +176,11 @@ class Client:
     may start first; ``timeout_s`` bounds every wait (then :class:`~famsim.errors.BridgeError`).
 
     During a run the client polls for the next measurement for up to ``spin_s`` before it
-    sleeps in the kernel: a process that slept is woken late (tens of microseconds, more on a
-    virtual machine whose idle CPUs halt), while famsim's next lock-step tick comes a few tens of
-    microseconds after the reply. Between polls it yields the CPU to any other process that
-    wants it. ``spin_s=0`` always sleeps.
+    sleeps in the kernel, as long as the last one came within ``spin_s`` of its reply: a process
+    that slept is woken late (tens of microseconds, more on a virtual machine whose idle CPUs
+    halt), while famsim's next lock-step tick comes a few tens of microseconds after the reply
+    (in real time it comes a period later: no polling then). Between polls it yields the CPU to
+    any other process that wants it. ``spin_s=0`` always sleeps.
     """
 
     def __init__(self, url: str = DEFAULT_URL, timeout_s: float = 30.0, spin_s: float = SPIN_S) -> None:
@@ -191,6 +192,8 @@ class Client:
         self._out = bytearray(COMMAND_SIZE)  # a bare valve command: no pressures, so p_mu stays 0
         self._seq = 0
         self._running = False
+        self._replied = 0.0  # perf_counter time of the last packet sent
+        self._spin = True  # the last measurement came within spin_s of the reply before it
 
     def __enter__(self) -> Client:
         return self
@@ -241,16 +244,18 @@ class Client:
     def _next_packet(self, deadline: float) -> int:
         """A run's next packet (non-blocking socket): polled for up to spin_s, then waited for
         in select() until ``deadline`` (monotonic time). Its size."""
-        sock, buf = self.sock, self._buf
-        spin_until = time.perf_counter() + self.spin_s
+        sock, buf, clock = self.sock, self._buf, time.perf_counter
+        spin_until = self._replied + self.spin_s if self._spin else 0.0
         while True:
             try:
-                return sock.recv_into(buf)
+                n = sock.recv_into(buf)
+                self._spin = clock() < self._replied + self.spin_s
+                return n
             except BlockingIOError:
                 pass
             except ConnectionRefusedError:  # an ICMP "port unreachable": famsim's port is closed
                 raise BridgeError(f"{self.url}: famsim went away") from None
-            if time.perf_counter() < spin_until:
+            if clock() < spin_until:
                 _yield()
                 continue
             left = deadline - time.monotonic()
@@ -268,6 +273,7 @@ class Client:
             self._send(self._out)
 
     def _send(self, packet: bytes | bytearray) -> None:
+        self._replied = time.perf_counter()
         try:
             self.sock.send(packet)
         except ConnectionRefusedError:  # an ICMP error of an earlier packet: nobody bound yet

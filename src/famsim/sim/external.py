@@ -45,7 +45,7 @@ _RING = 256  # send times kept for the latency of replies that come late
 _COMMAND_HEAD = struct.Struct(COMMAND_FORMAT[:-3])  # magic .. x_ref: all a bare valve command uses
 # Real time: sleep until this long before a tick's start, then poll the clock (a sleep ends
 # 50-100 us late: the kernel's timer slack and the wake-up)
-_SLEEP_MARGIN_S = 200e-6
+_SLEEP_MARGIN_S = 100e-6
 
 
 class ExternalController:
@@ -161,17 +161,18 @@ class ExternalController:
         if start - now > _SLEEP_MARGIN_S:
             time.sleep(start - now - _SLEEP_MARGIN_S)
         while time.perf_counter() < start:
-            pass
+            _yield()
         return start + self.dt
 
     def _await(self, m: Measurement, seq: int, until: float) -> Command | None:
-        """The reply to ``seq`` if it comes before ``until`` (perf_counter time). Polls the
-        socket for up to ``SPIN_S`` (a process woken from sleep runs tens of microseconds late),
-        then waits in select(), whose timeout has microseconds (a socket timeout waits in whole
+        """The reply to ``seq`` if it comes before ``until`` (perf_counter time). In lock-step,
+        polls the socket for up to ``SPIN_S`` (a process woken from sleep runs tens of
+        microseconds late; in real time the CPU time polled costs more than it saves on a loaded
+        machine: measured, benchmarks/bench_bridge.py), then waits in select(), whose timeout has microseconds (a socket timeout waits in whole
         milliseconds: a reply due in 0.3 ms would be given up on 1 ms late, and the next tick
         sent late)."""
         sock, buf = self.sock, self._buf
-        spin_until = time.perf_counter() + SPIN_S
+        spin_until = time.perf_counter() + (0.0 if self.cfg.realtime else SPIN_S)
         while (left := until - (now := time.perf_counter())) > 0.0:  # also bounds a flood of junk
             try:
                 n = sock.recv_into(buf)
