@@ -31,13 +31,13 @@ def _assert_same(a, b):
     ("m5_z1", "pi", {}), ("m5_z1", "pi_ff", NOISY), ("m6_z2", "pi", NOISY), ("m7_z5", "pi_ff", {}),
     ("m7_z1", "pi_ff", {"filter_hz": 40.0, "tare": False}),
 ])
-@pytest.mark.parametrize("cylinder", ["full", "reduced"])
+@pytest.mark.parametrize("cylinder", ["full", "reduced", "fast"])
 def test_table1_cases_give_the_same_bits_on_both_loops(table1, name, ctrl, sensors, cylinder):
     c = next(c for c in table1.cases if c.name == name)
     c = with_overrides(c, controller={"type": ctrl}, sensors=sensors, cylinder={"model": cylinder})
     _, a, _, b = _both(c)
     _assert_same(a, b)
-    assert np.isnan(b["P_A"]).all() == (cylinder == "reduced")
+    assert np.isnan(b["P_A"]).all() == (cylinder != "full")
 
 
 @pytest.mark.parametrize("sections", [

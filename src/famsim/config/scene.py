@@ -241,7 +241,7 @@ class FamConfig:
 class CylinderConfig:
     """Drive cylinder, oil and supply (docs/model.md §4-5)."""
 
-    model: Literal["full", "reduced"] = "full"
+    model: Literal["full", "reduced", "fast"] = "full"
     bore: float = num(0.0635, 0.005, 0.5, lo_open=True, doc="D, m (2.5 in)")
     rod: float = num(0.0254, 0.001, 0.4, lo_open=True, doc="d, m (1 in)")
     stroke: float = num(0.1524, 0.01, 2.0, doc="L_s, m (estimate)")
@@ -261,10 +261,18 @@ class CylinderConfig:
     reduced_kv: float = num(1.5e4, 1.0, 1e8, lo_open=True,
                             doc="reduced model: stiffness of the algebraic velocity constraint, "
                                 "N s/m")
+    fast_kv: float = num(2e5, 1.0, 1e8, lo_open=True,
+                         doc="fast model: stiffness of its velocity constraint (the joint's implicit "
+                             "damper), N s/m")
     internal_leakage: float = num(0.0, 0.0, 1e-9, doc="piston-seal leakage A -> B, m^3/(s Pa) "
                                                       "(full model)")
     external_leakage: float = num(0.0, 0.0, 1e-9, doc="rod/cap-seal leakage of each chamber to the "
                                                       "outside, m^3/(s Pa) (full model)")
+
+    @property
+    def kv(self) -> float:
+        """The velocity constraint's stiffness of the model in use (reduced or fast), N s/m."""
+        return self.fast_kv if self.model == "fast" else self.reduced_kv
 
 
 @dataclass(frozen=True)

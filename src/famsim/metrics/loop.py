@@ -131,7 +131,7 @@ def _loop(case: CaseConfig, f: np.ndarray, op: OperatingPoint):
         v_a, v_b = hy.chamber_volumes(op.x, cyl)
         z_c = cyl[hy.E] * (cyl[hy.A_A] ** 2 / v_a + cyl[hy.A_B] ** 2 / v_b) / s
     else:
-        z_c = case.cylinder.reduced_kv
+        z_c = cyl[hy.KV]
     m_p = case.cylinder.moving_mass
     d = m_p * s**2 + case.friction.viscous * s + z_c * s
     f_cyl = m_p * case.sim.gravity - op.force  # what the chambers hold at rest

@@ -35,6 +35,6 @@ def cylinder_vector(case: CaseConfig) -> np.ndarray:
     p[hy.C_V], p[hy.DP_LAM] = valve.c_v, cyl.laminar_dp
     p[hy.OMEGA_V], p[hy.ZETA_V], p[hy.U_MAX] = 2 * math.pi * valve.bandwidth_hz, valve.damping, valve.u_max
     p[hy.F_C], p[hy.F_S], p[hy.V_STRIBECK], p[hy.TAU_F] = fr.coulomb, fr.static, fr.stribeck_velocity, fr.memory_time
-    p[hy.KV] = cyl.reduced_kv
+    p[hy.KV] = cyl.kv
     p[hy.C_LEAK_IN], p[hy.C_LEAK_EXT] = cyl.internal_leakage, cyl.external_leakage
     return p

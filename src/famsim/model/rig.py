@@ -86,18 +86,19 @@ def rig_spec(case: CaseConfig) -> mujoco.MjSpec:
     for geom, mass in (("piston_head", 0.55 * piston_mass), ("rod", 0.45 * piston_mass),
                        ("load_cell", cyl.load_cell_mass), ("clevis", cyl.clevis_mass)):
         spec.geom(geom).mass = mass
+    variant, prm = cylinder_variant(cyl), cylinder_vector(case)
     joint = spec.joint("piston")
     joint.range = [-0.5 * cyl.stroke, 0.5 * cyl.stroke]
-    joint.damping = [fr.viscous, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
+    # MuJoCo 4: polynomial coefficients; the linear one is integrated implicitly (the fast model's damper)
+    joint.damping = [fr.viscous + variant.joint_damping(prm), 0.0, 0.0]
     joint.frictionloss = fr.static  # Stribeck relief in the callback brings it down to F_C
     # A hard friction-loss constraint (docs/model.md §4): MuJoCo's default soft one lets a piston
     # pushed below F_S creep (53 mm/s at 150 N); this one holds it to 2.5 um/s.
     joint.solref_friction = [FRICTION_TIMECONST, 1.0]
     joint.solimp_friction = [FRICTION_IMPEDANCE, FRICTION_IMPEDANCE, 0.001, 0.5, 2.0]
     act = spec.actuator("cylinder")
-    variant = cylinder_variant(cyl)
     act.actdim = variant.actdim
-    act.userdata = actuator_user(variant.kind, cylinder_vector(case))
+    act.userdata = actuator_user(variant.kind, prm)
     act.ctrlrange = [-case.valve.u_max, case.valve.u_max]
     return spec
 

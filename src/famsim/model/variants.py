@@ -1,6 +1,6 @@
 """The model variants a case names, each resolved once into a small object.
 
-``cylinder.model`` (full | reduced) and ``bundle.mu_pressure`` (instant | hydraulic | pneumatic |
+``cylinder.model`` (full | reduced | fast) and ``bundle.mu_pressure`` (instant | hydraulic | pneumatic |
 pneumatic_lag) are looked up here and nowhere else; everything downstream asks the resolved
 object (its actuator kind and state size, its rest state, how to read its pressures, its stable
 step).
@@ -16,8 +16,8 @@ import numpy as np
 
 from famsim.config.scene import BundleConfig, CaseConfig, CylinderConfig
 from famsim.physics import bundle, fam, hydraulics as hy
-from famsim.physics.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_REDUCED, KIND_FAM, KIND_FAM_GAS,
-                                      KIND_FAM_LAG, KIND_FAM_MU, actuator_user)
+from famsim.physics.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_FAST, KIND_CYLINDER_REDUCED, KIND_FAM,
+                                      KIND_FAM_GAS, KIND_FAM_LAG, KIND_FAM_MU, actuator_user)
 from famsim.model.parameters import fam_vector
 
 NAN2 = (float("nan"), float("nan"))
@@ -34,6 +34,8 @@ class Cylinder(Protocol):
 
     def stable_step(self, prm: np.ndarray, moving_mass: float) -> float: ...
 
+    def joint_damping(self, prm: np.ndarray) -> float: ...
+
     def rest_act(self, prm: np.ndarray, weight: float) -> np.ndarray: ...
 
     def pressures(self, x: float, act: np.ndarray, prm: np.ndarray) -> tuple[float, float]: ...
@@ -47,6 +49,10 @@ class FullOrderCylinder:
     def stable_step(self, prm: np.ndarray, moving_mass: float) -> float:
         """h * omega < 2 for the oil column at an end of the stroke (its stiffest)."""
         return 2.0 / hy.oil_column_omega(prm, moving_mass)
+
+    def joint_damping(self, prm: np.ndarray) -> float:
+        """Damping the variant adds to the piston joint beyond friction's viscous part, N s/m."""
+        return 0.0
 
     def rest_act(self, prm: np.ndarray, weight: float) -> np.ndarray:
         """Chamber pressures that hold the piston still at mid-stroke against ``weight``."""
@@ -71,6 +77,9 @@ class ReducedOrderCylinder:
         """h * kv / m < 2 for the velocity constraint."""
         return 2.0 * moving_mass / prm[hy.KV]
 
+    def joint_damping(self, prm: np.ndarray) -> float:
+        return 0.0
+
     def rest_act(self, prm: np.ndarray, weight: float) -> np.ndarray:
         return np.zeros(self.actdim)
 
@@ -78,7 +87,23 @@ class ReducedOrderCylinder:
         return NAN2
 
 
-_CYLINDERS: dict[str, type] = {"full": FullOrderCylinder, "reduced": ReducedOrderCylinder}
+class FastCylinder(ReducedOrderCylinder):
+    """The reduced-order cylinder with its stiff damper -kv v moved into the piston joint's
+    damping, which MuJoCo's Euler integrates implicitly (docs/model.md §4.2): the same equations,
+    stable at any step, so one physics step per control tick."""
+
+    kind = KIND_CYLINDER_FAST
+
+    def stable_step(self, prm: np.ndarray, moving_mass: float) -> float:
+        """No limit of its own: backward Euler in the damper, and the explicit rest's slope in v
+        below the damper's (:func:`famsim.physics.hydraulics.fast_force`)."""
+        return math.inf
+
+    def joint_damping(self, prm: np.ndarray) -> float:
+        return float(prm[hy.KV])
+
+
+_CYLINDERS: dict[str, type] = {"full": FullOrderCylinder, "reduced": ReducedOrderCylinder, "fast": FastCylinder}
 
 
 def cylinder_variant(cfg: CylinderConfig) -> Cylinder:

@@ -39,13 +39,14 @@ KIND_CYLINDER_REDUCED = 3.0
 KIND_FAM_MU = 4.0  # a FAM whose pressure is a state, fed by its motor unit's oil valve (famsim.bundle)
 KIND_FAM_LAG = 5.0  # a FAM whose pressure lags its command (user data: FAM, tau, max rate)
 KIND_FAM_GAS = 6.0  # a FAM whose air is a state, fed by its motor unit's pneumatic valve
+KIND_CYLINDER_FAST = 7.0  # the reduced cylinder with its stiff damper left to MuJoCo's joint damping
 NUSER = 1 + max(fam.N_PARAMS + 2, hy.N_PARAMS, bundle.N_PARAMS)
 
 # Activation states of each kind (a FAM's hysteresis elements come after them, see
 # fam.hysteresis_states): cylinder (psi_A, psi_B, spool, spool rate, Stribeck relief), reduced
-# (spool, rate, relief), MU pressure state and energy integrals, the lag's pressure.
-ACTDIM = {KIND_FAM: 0, KIND_CYLINDER: 5, KIND_CYLINDER_REDUCED: 3, KIND_FAM_MU: bundle.ACTDIM,
-          KIND_FAM_LAG: 1, KIND_FAM_GAS: bundle.ACTDIM}
+# and fast (spool, rate, relief), MU pressure state and energy integrals, the lag's pressure.
+ACTDIM = {KIND_FAM: 0, KIND_CYLINDER: 5, KIND_CYLINDER_REDUCED: 3, KIND_CYLINDER_FAST: 3,
+          KIND_FAM_MU: bundle.ACTDIM, KIND_FAM_LAG: 1, KIND_FAM_GAS: bundle.ACTDIM}
 MAX_ACT = bundle.ACTDIM + fam.MAX_HYST + 1
 
 _PROBE_XML = f"""
@@ -162,7 +163,7 @@ def _cfuncs(n_words: int, o_act: int, o_act_dot: int, o_ctrl: int, o_len: int, o
             act_dot[hy.SPOOL_RATE] = hy.spool_acceleration(act[hy.SPOOL], act[hy.SPOOL_RATE], u_cmd, p)
             act_dot[hy.RELIEF] = hy.relief_rate(act[hy.RELIEF], v, p)
             return 0.0
-        if kind == KIND_CYLINDER_REDUCED:
+        if kind == KIND_CYLINDER_REDUCED or kind == KIND_CYLINDER_FAST:
             act_dot[hy.R_SPOOL] = act[hy.R_SPOOL_RATE]
             act_dot[hy.R_SPOOL_RATE] = hy.spool_acceleration(act[hy.R_SPOOL], act[hy.R_SPOOL_RATE], u_cmd, p)
             v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
@@ -200,11 +201,13 @@ def _cfuncs(n_words: int, o_act: int, o_act_dot: int, o_ctrl: int, o_len: int, o
         length = carray(_f64_at(dw[o_len]), (i + 1,))[i]
         adr = carray(_i32_at(mw[o_adr]), (i + 1,))[i]
         act = carray(_f64_at(dw[o_act] + np.uint64(8 * adr)), (MAX_ACT,))
-        if kind == KIND_CYLINDER or kind == KIND_CYLINDER_REDUCED:
+        if kind == KIND_CYLINDER or kind == KIND_CYLINDER_REDUCED or kind == KIND_CYLINDER_FAST:
             v = carray(_f64_at(dw[o_vel]), (i + 1,))[i]
             if kind == KIND_CYLINDER:
                 pa, pb, _, _ = hy.chamber_pressures(length, act[hy.PSI_A], act[hy.PSI_B], p)
                 return hy.hydraulic_force(pa, pb, p) + act[hy.RELIEF]
+            if kind == KIND_CYLINDER_FAST:  # the joint's damping adds -kv v, implicitly
+                return hy.fast_force(hy.spool_opening(act[hy.R_SPOOL], p), v, p) + act[hy.R_RELIEF]
             return hy.reduced_force(hy.spool_opening(act[hy.R_SPOOL], p), v, p) + act[hy.R_RELIEF]
         # A FAM on a tendon pulls: a negative tendon force
         l0 = p[fam.L0]

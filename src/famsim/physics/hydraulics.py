@@ -223,6 +223,18 @@ def reduced_force(u: float, v: float, prm) -> float:
     return d + s * abs(s)
 
 
+@njit(cache=True)
+def fast_force(u: float, v: float, prm) -> float:
+    """Fast-model cylinder force without its stiff damper (N): kv v_valve(u, F), so that
+    F = fast_force(u, v) - kv v is :func:`reduced_force` exactly at every state.
+
+    The fast model applies the -kv v term as MuJoCo joint damping (docs/model.md §4.2), which
+    Euler integrates implicitly; this is the rest, explicit. Its slope in v,
+    kv g with g = dv_valve/dv in [0, 1), is below the damper's, so the pair is stable at any step.
+    """
+    return reduced_force(u, v, prm) + prm[KV] * v
+
+
 def rest_pressures(prm: np.ndarray, load_force: float) -> tuple[float, float]:
     """Chamber pressures holding the piston still: P_B = P_S / 2, P_A from force balance.
 

@@ -52,8 +52,9 @@ SPOOL_BOUND = 100.0
 OK, DIVERGED, BEYOND_STROKE = 0, 1, 2
 
 # Where the addresses of the C functions sit in the loop's function table.
-_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _CLOCK = range(7)
-_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon")
+_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _RNE_POST, _SENSOR_ACC, _CLOCK = range(9)
+_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon",
+                 "mj_rnePostConstraint", "mj_sensorAcc")
 
 
 def supports(case: CaseConfig) -> bool:
@@ -144,6 +145,7 @@ class Plant(NamedTuple):
     model: int
     data: int
     qpos: np.ndarray
+    qacc: np.ndarray
     act: np.ndarray
     ctrl: np.ndarray
     sensordata: np.ndarray
@@ -153,7 +155,7 @@ class Plant(NamedTuple):
 
 
 def _plant(m: mujoco.MjModel, d: mujoco.MjData, fams: tuple[int, ...]) -> Plant:
-    return Plant(m._address, d._address, d.qpos, d.act, d.ctrl, d.sensordata, d.ten_length,
+    return Plant(m._address, d._address, d.qpos, d.qacc, d.act, d.ctrl, d.sensordata, d.ten_length,
                  d.warning.number, np.asarray(fams, dtype=np.int64))
 
 
@@ -170,6 +172,7 @@ class Loop(NamedTuple):
     act_adr: int
     spool: int
     has_chambers: bool
+    accel_scale: float  # the load cell's acceleration from Euler's implicit damper, 0: MuJoCo's as is
     cyl: np.ndarray  # cylinder parameter vector
     l0: float
     twin_tendon: int
@@ -241,6 +244,12 @@ def _loop_kernel(stamp: int):
             for a in rig.fams:
                 rig.ctrl[a] = p
             _mj(fns[_FORWARD], rig.model, rig.data)
+            if c.accel_scale:  # as Simulation._measure
+                qacc = rig.qacc[0]
+                rig.qacc[0] = qacc * c.accel_scale
+                _mj(fns[_RNE_POST], rig.model, rig.data)
+                _mj(fns[_SENSOR_ACC], rig.model, rig.data)
+                rig.qacc[0] = qacc
             f = c.force_axis_sign * rig.sensordata[c.force_sensor] + c.cell_noise[k]
             fs = c.full_scale
             if f > fs:
@@ -371,12 +380,13 @@ class CompiledRun:
 
     def __init__(self, case: CaseConfig, rig_model: mujoco.MjModel, rig: mujoco.MjData, idx: RigIndex,
                  direct_model: mujoco.MjModel, direct: mujoco.MjData, direct_fams: tuple[int, ...],
-                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray) -> None:
+                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray, accel_scale: float) -> None:
         self.case = case
         self.rig = _plant(rig_model, rig, idx.fams)
         self.twin = _plant(direct_model, direct, direct_fams)
         self._keep = (rig_model, rig, direct_model, direct)  # the owners of the views and addresses
         self.idx, self.direct_tendon, self.cylinder, self.cyl = idx, direct_tendon, cylinder, cyl
+        self.accel_scale = accel_scale
         # the first FAM of each MU: the one whose pressure the trace records
         first = [idx.fams[mu_of.index(j)] for j in range(len(case.bundle.mu_fams))]
         user = rig_model.actuator_user[first]
@@ -391,7 +401,7 @@ class CompiledRun:
         ctl = (controller.kp, controller.ki, controller.dt, controller.u_max)
         return Loop(case.n_ticks, case.substeps, 1.0 / case.controller.rate_hz, idx.qpos, idx.force_sensor,
                     idx.force_axis_sign, idx.cylinder, idx.act_adr, self.cylinder.spool,
-                    self.cylinder.has_chambers, self.cyl, float(case.fam.L0), self.direct_tendon,
+                    self.cylinder.has_chambers, self.accel_scale, self.cyl, float(case.fam.L0), self.direct_tendon,
                     0.5 * case.cylinder.stroke, np.asarray(pressure, dtype=np.float64),
                     np.asarray(cell.noise, dtype=np.float64), np.asarray(lvdt.noise, dtype=np.float64),
                     float(cell.full_scale), float(cell.tare), flt is not None, *map(float, b),
