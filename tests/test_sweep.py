@@ -165,3 +165,52 @@ def test_rank_orders_and_leaves_runs_without_a_value_last():
     assert text.splitlines()[-1] == "  (1 run without a value: diverged or undefined)"
     with pytest.raises(SceneError, match="--rank: x.y: unknown metric"):
         Rank.parse("x.y")
+
+
+def _entries(folder):
+    out = {}
+    for path in (folder / "runs").iterdir():
+        entry = json.loads(path.read_text())
+        entry.pop("wall_s"), entry.pop("wall_desired_s")
+        out[path.name] = entry
+    return out
+
+
+def test_compiled_sweeps_run_on_threads_with_the_rows_of_the_process_pool(tmp_path, monkeypatch):
+    """Every run compiled: threads of this process (famsim.sim.batch), sharing simulations and
+    twins, give the summaries of the process pool's separate runs at 1 and 2 threads."""
+    import famsim.apps.sweep as sweep
+
+    runs = expand(SCENE, parse_sets(["controller.kp=4000,8000", "controller.type=pi,pi_ff",
+                                     "cylinder.model=full,fast"]))
+    run_sweep(runs, tmp_path / "pool", workers=2, progress=False)  # to compare: below, in processes
+    pool = {f"{sweep.run_id(c)}.json": e for c, e in sweep._local([c for c, _ in runs], 2)}
+    for entry in pool.values():
+        entry.pop("wall_s"), entry.pop("wall_desired_s")
+
+    def no_pool(*_):
+        raise AssertionError("a compiled sweep went to the process pool")
+
+    monkeypatch.setattr(sweep, "_local", no_pool)
+    for n in (1, 2):
+        assert run_sweep(runs, tmp_path / f"t{n}", workers=n, progress=False) == (16, 16)
+        assert _entries(tmp_path / f"t{n}") == pool
+    with open(tmp_path / "t1" / "results.csv") as f1, open(tmp_path / "t2" / "results.csv") as f2:
+        rows1, rows2 = list(csv.DictReader(f1)), list(csv.DictReader(f2))
+    for r in (*rows1, *rows2):
+        r.pop("wall_s")
+    assert rows1 == rows2
+
+
+def test_a_sweep_with_a_run_the_compiled_loop_cannot_take_uses_processes(tmp_path, monkeypatch):
+    import famsim.apps.sweep as sweep
+
+    from pathlib import Path
+
+    lead = f"{Path(__file__).parents[1] / 'examples/plugins/lead_pi.py'}:LeadPI"
+    runs = expand(SCENE, parse_sets([f"controller.type=pi,{lead}"]))[:2]
+    used = []
+    real = sweep._local
+    monkeypatch.setattr(sweep, "_local", lambda todo, n: used.append(len(todo)) or real(todo, n))
+    run_sweep(runs, tmp_path, workers=1, progress=False)
+    assert used == [2]

@@ -1,4 +1,5 @@
-"""Parameter sweeps: the cartesian product of values over dotted scene keys, run in processes.
+"""Parameter sweeps: the cartesian product of values over dotted scene keys, run on threads
+(every run compiled, :mod:`famsim.sim.batch`) or in processes.
 
 Each run is one case of the scene with some keys replaced (``controller.kp=1000,2000``,
 ``load.m=5:7:3`` for a linspace), validated exactly like a scene file. Its summary is written to
@@ -33,6 +34,7 @@ from famsim.errors import DivergenceError, SceneError
 from famsim.metrics.expect import diverged
 from famsim.metrics.summary import case_summary, json_safe
 from famsim.model.checks import check_case, check_scene
+from famsim.sim import batch
 from famsim.sim.simulation import Simulation, check_plugins
 
 
@@ -79,10 +81,17 @@ def run_one(case: CaseConfig) -> dict:
     """
     try:
         with Simulation(case) as sim:
-            return {"status": "ok", **json_safe(case_summary(case, sim.run()))}
+            return _entry(case, sim.run(), None)
     except DivergenceError as exc:
-        return {"status": "diverged", "error": str(exc), "name": case.name,
+        return _entry(case, None, exc)
+
+
+def _entry(case: CaseConfig, record, error: DivergenceError | None) -> dict:
+    """A run's summary entry, from its record or the error that ended it."""
+    if error is not None:
+        return {"status": "diverged", "error": str(error), "name": case.name,
                 "expectations": diverged(case.expect)}
+    return {"status": "ok", **json_safe(case_summary(case, record))}
 
 
 _METRICS = ("x_ss", "x_peak", "overshoot_pct", "t_peak", "t_settle_2pct", "wd_rad_s", "wd_method", "zeta_app",
@@ -132,6 +141,13 @@ def _local(todo: list[CaseConfig], workers: int):
     return processes(run_one, todo, workers)
 
 
+def _threads(todo: list[CaseConfig], workers: int):
+    """(case, summary) as threads of this process finish them (famsim.sim.batch): for sweeps
+    whose every run takes the compiled loop, which runs without the GIL."""
+    for i, entry in batch.imap(todo, workers, _entry):
+        yield todo[i], entry
+
+
 def _ray(todo: list[CaseConfig], address: str | None):
     """(case, summary) as a Ray cluster finishes them: the same run function, sent as tasks."""
     try:
@@ -160,7 +176,8 @@ def run_sweep(runs: list[tuple[CaseConfig, dict]], out: Path, workers: int | Non
 
     ``label`` is the scene's name: the progress bar's, and the folder's marker (a sweep folder
     takes more sweeps of the same scene only). ``backend`` is ``processes`` (local, ``workers`` of
-    them, default all cores) or ``ray`` (``ray.init(address=address)``; None starts a local cluster).
+    them, default all cores: threads of this process when every run takes the compiled loop,
+    :mod:`famsim.sim.batch`, else processes) or ``ray`` (``ray.init(address=address)``; None starts a local cluster).
     """
     out = Path(out)
     mark = Mark("sweep", label)
@@ -175,7 +192,12 @@ def run_sweep(runs: list[tuple[CaseConfig, dict]], out: Path, workers: int | Non
     done = 0
     bar = tqdm(total=len(runs), initial=len(runs) - len(todo), unit="run", disable=not progress,
                desc=label, dynamic_ncols=True)
-    results = _ray(todo, address) if backend == "ray" else _local(todo, workers)
+    if backend == "ray":
+        results = _ray(todo, address)
+    elif all(batch.supports(c) for c in todo):
+        results = _threads(todo, workers)
+    else:
+        results = _local(todo, workers)
     try:
         with writing(out):
             for case, entry in results:

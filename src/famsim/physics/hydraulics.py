@@ -229,8 +229,9 @@ def fast_force(u: float, v: float, prm) -> float:
     F = fast_force(u, v) - kv v is :func:`reduced_force` exactly at every state.
 
     The fast model applies the -kv v term as MuJoCo joint damping (docs/model.md §4.2), which
-    Euler integrates implicitly; this is the rest, explicit. Its slope in v,
-    kv g with g = dv_valve/dv in [0, 1), is below the damper's, so the pair is stable at any step.
+    Euler integrates implicitly; this is the rest, explicit. Its slope in v, kv g with
+    g = dv_valve/dv in [0, 1), is below the damper's, so the velocity's step factor
+    (m + h kv g) / (m + h kv) lies in (0, 1) at any step h.
     """
     return reduced_force(u, v, prm) + prm[KV] * v
 

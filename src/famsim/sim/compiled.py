@@ -230,10 +230,13 @@ def _loop_kernel(stamp: int):
     """The loop, a closure over the physics kernels' stamp (see :func:`kernels_stamp`)."""
 
     @njit(cache=True, nogil=True)
-    def run(c, rig, twin, fns, clock, state, data, mu_pressure):
+    def run(c, rig, twin, fns, clock, state, data, mu_pressure, desired, twin_stop):
         """Ticks 0..n_ticks from rest as ``Simulation._tick``; returns (status, the tick it stopped
-        at, hit end stop) and the end state in ``state``."""
+        at, hit end stop) and the end state in ``state``. A non-empty ``desired`` is the twin's
+        x_des of every tick, run before (:func:`twin_run`; ``twin_stop`` the tick its checks
+        stopped it at, -1 for none): the twin is then not stepped here."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
+        shared = len(desired) > 0
         x = v = integral = z1 = z2 = u = f_meas = twin_ns = 0.0
         primed = False
         ts = np.zeros(2, dtype=np.int64)
@@ -268,11 +271,12 @@ def _loop_kernel(stamp: int):
                 f = y
             f_meas = f
             # the twin's FAM shortening, tendon length fresh
-            t0 = _now(fns, clock, ts)
-            _mj(fns[_KINEMATICS], twin.model, twin.data)
-            _mj(fns[_TENDON], twin.model, twin.data)
-            x_des = c.l0 - twin.ten_length[c.twin_tendon]
-            twin_ns += _now(fns, clock, ts) - t0
+            if shared:
+                x_des = desired[k]
+            else:
+                t0 = _now(fns, clock, ts)
+                x_des = _twin_x_des(c, twin, fns)
+                twin_ns += _now(fns, clock, ts) - t0
             # record the state at t_k
             row = data[k]
             x_act = rig.qpos[c.qpos]
@@ -333,17 +337,16 @@ def _loop_kernel(stamp: int):
                 _mj(fns[_STEP], rig.model, rig.data)
             row[_U] = u
             # the twin through the same tick
-            t0 = _now(fns, clock, ts)
-            for a in twin.fams:
-                twin.ctrl[a] = p
-            for _ in range(c.substeps):
-                _mj(fns[_STEP], twin.model, twin.data)
-            twin_ns += _now(fns, clock, ts) - t0
+            if not shared:
+                t0 = _now(fns, clock, ts)
+                _twin_step(c, twin, fns, p)
+                twin_ns += _now(fns, clock, ts) - t0
             tick = k + 1
             # the checks of Simulation._check
             x_act = rig.qpos[c.qpos]
-            if (_warned(rig.warnings) or _warned(twin.warnings)
-                    or not math.isfinite(x_act) or not math.isfinite(twin.qpos[0]) or not math.isfinite(x)
+            twin_failed = tick == twin_stop if shared else _twin_failed(twin)
+            if (_warned(rig.warnings) or twin_failed
+                    or not math.isfinite(x_act) or not math.isfinite(x)
                     or abs(rig.act[c.act_adr + c.spool]) > SPOOL_BOUND * c.u_max):
                 status = DIVERGED
                 break
@@ -357,10 +360,63 @@ def _loop_kernel(stamp: int):
         state[S_U], state[S_F], state[S_TWIN_NS] = u, f_meas, twin_ns
         return status, tick, end_stop
 
-    return run
+    @njit(cache=True, nogil=True)
+    def twin(c, plant, fns, clock, desired):
+        """The twin alone through the ticks of ``run``: its x_des of every tick into ``desired``;
+        returns the tick its checks stopped it at (-1: none) and its wall time, ns."""
+        stamp  # noqa: B018 -- a closure value, so in the cache key
+        ts = np.zeros(2, dtype=np.int64)
+        t0 = _now(fns, clock, ts)
+        stop = -1
+        for k in range(c.n_ticks + 1):
+            desired[k] = _twin_x_des(c, plant, fns)
+            if k >= c.n_ticks:
+                break
+            _twin_step(c, plant, fns, c.pressure[k])
+            if _twin_failed(plant):
+                stop = k + 1
+                desired[k + 1:] = np.nan
+                break
+        return stop, _now(fns, clock, ts) - t0
+
+    return run, twin
+
+
+@njit(cache=True)
+def _twin_x_des(c, twin, fns) -> float:
+    """The twin's FAM shortening, tendon length fresh."""
+    _mj(fns[_KINEMATICS], twin.model, twin.data)
+    _mj(fns[_TENDON], twin.model, twin.data)
+    return c.l0 - twin.ten_length[c.twin_tendon]
+
+
+@njit(cache=True)
+def _twin_step(c, twin, fns, p) -> None:
+    """The twin through one tick under the pressure input ``p``."""
+    for a in twin.fams:
+        twin.ctrl[a] = p
+    for _ in range(c.substeps):
+        _mj(fns[_STEP], twin.model, twin.data)
+
+
+@njit(cache=True)
+def _twin_failed(twin) -> bool:
+    return _warned(twin.warnings) or not math.isfinite(twin.qpos[0])
 
 
 # ----------------------------------------------------------------------------- the driver
+
+
+@dataclass(frozen=True)
+class Desired:
+    """The desired twin's run, kept to share between runs with the same twin (famsim.sim.batch):
+    x_des of every tick, the tick its checks stopped it at (-1: none), what MuJoCo warned, its
+    wall time."""
+
+    x_des: np.ndarray
+    stop: int
+    wall_s: float
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -408,20 +464,35 @@ class CompiledRun:
                     *map(float, msd), *map(float, ctl), controller.feedforward, float(controller.lead),
                     float(controller.gain_up), float(controller.gain_down), *self.mu)
 
+    def desired(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
+                pressure: list[float]) -> Desired:
+        """The twin alone from rest (after ``Simulation.reset``, callbacks installed)."""
+        if not _callbacks_seen():
+            raise FamsimError("the compiled loop's libmujoco has no famsim callbacks installed")
+        x_des = np.empty(self.case.n_ticks + 1)
+        stop, ns = _kernel()[1](self._loop(load, controller, cell, lvdt, pressure), self.twin, _functions(),
+                                time.CLOCK_MONOTONIC, x_des)
+        x_des.flags.writeable = False
+        return Desired(x_des, int(stop), 1e-9 * float(ns))
+
     def run(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
-            pressure: list[float], data: np.ndarray, mu_pressure: np.ndarray | None) -> Outcome:
+            pressure: list[float], data: np.ndarray, mu_pressure: np.ndarray | None,
+            desired: Desired | None = None) -> Outcome:
         """All ticks from rest (after ``Simulation.reset``, callbacks installed); fills ``data``
-        (and ``mu_pressure``) up to the tick the run stopped at."""
+        (and ``mu_pressure``) up to the tick the run stopped at. With ``desired`` (the same case's
+        twin, :meth:`desired`) the twin is read from it instead of stepped."""
         if not _callbacks_seen():
             raise FamsimError("the compiled loop's libmujoco has no famsim callbacks installed")
         state = np.zeros(N_STATE)
         trace = mu_pressure if mu_pressure is not None else np.empty((len(data), 0))
-        status, tick, end_stop = _kernel()(self._loop(load, controller, cell, lvdt, pressure), self.rig,
-                                           self.twin, _functions(), time.CLOCK_MONOTONIC, state, data, trace)
+        given, stop = (desired.x_des, desired.stop) if desired is not None else (np.empty(0), -1)
+        status, tick, end_stop = _kernel()[0](self._loop(load, controller, cell, lvdt, pressure), self.rig,
+                                              self.twin, _functions(), time.CLOCK_MONOTONIC, state, data, trace,
+                                              given, stop)
         load.x, load.v = float(state[S_X]), float(state[S_V])
         controller.integral = float(state[S_INTEGRAL])
         if cell.filter is not None:
             cell.filter.z1, cell.filter.z2, cell.filter._primed = (float(state[S_Z1]), float(state[S_Z2]),
                                                                    bool(state[S_PRIMED]))
-        return Outcome(int(status), int(tick), bool(end_stop), float(state[S_U]), float(state[S_F]),
-                       1e-9 * float(state[S_TWIN_NS]))
+        twin_s = desired.wall_s if desired is not None else 1e-9 * float(state[S_TWIN_NS])
+        return Outcome(int(status), int(tick), bool(end_stop), float(state[S_U]), float(state[S_F]), twin_s)

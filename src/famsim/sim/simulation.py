@@ -458,11 +458,30 @@ class Simulation:
             f"x_ref = {1e3 * self.load.x:.1f} mm, beyond the +-{1e3 * half:.1f} mm stroke "
             f"(the emulation is unstable: more damping, pi_ff or a faster loop)")
 
-    def run(self) -> Record:
+    def desired(self) -> compiled_loop.Desired:
+        """The desired twin run alone from rest, to hand to :meth:`run` of any case with the same
+        twin (the same FAM, load, pressure input, step and rate; :mod:`famsim.sim.batch`).
+        Compiled cases only."""
+        if self._compiled is None:
+            raise ValueError(f"case {self.case.name!r}: only a compiled run reads a shared twin")
+        self.reset()
+        with callbacks.installed():
+            out = self._compiled.desired(self.load, self.controller, self.load_cell, self.lvdt, self.pressure)
+            warned = callbacks.mujoco_warnings()
+            out = dataclasses.replace(out, warnings=tuple(warned))
+            warned.clear()
+        self.reset()
+        return out
+
+    def run(self, desired: compiled_loop.Desired | None = None) -> Record:
         """Run the case from rest to its duration; return the recorded arrays.
 
         ``wall_s`` is the emulation's wall time (rig, controller, recording), ``wall_desired_s``
-        the twin's, timed apart inside the one loop."""
+        the twin's, timed apart inside the one loop. ``desired``: the twin's run of
+        :meth:`desired`, read instead of stepping the twin (the same record; the twin's MjData
+        stays at rest)."""
+        if desired is not None and self._compiled is None:
+            raise ValueError(f"case {self.case.name!r}: only a compiled run reads a shared twin")
         self.reset()
         data = np.empty((self.n_ticks + 1, len(COLUMNS)))
         trace = _Trace(self)
@@ -472,19 +491,21 @@ class Simulation:
                 for k in range(self.n_ticks + 1):
                     self._tick(data[k], trace)
             else:
-                self._run_compiled(data, trace)
+                self._run_compiled(data, trace, desired)
         wall = time.perf_counter() - t0 - self._twin_wall
         return Record(data, self.hit_end_stop, wall, self._twin_wall, trace.qpos, trace.mu_pressure,
                       trace.active, self.energy(), None if self.task is None else self.task.qadr,
                       self.pressure.copy(), None if self._builtin else self.controller.report(),
                       qpos_names(self.direct_model) if self.limb else None)
 
-    def _run_compiled(self, data: np.ndarray, trace: _Trace) -> None:
+    def _run_compiled(self, data: np.ndarray, trace: _Trace, desired: compiled_loop.Desired | None) -> None:
         out = self._compiled.run(self.load, self.controller, self.load_cell, self.lvdt, self.pressure, data,
-                                 trace.mu_pressure)
+                                 trace.mu_pressure, desired)
         self.tick, self._u, self._f_meas, self._twin_wall = out.tick, out.u, out.f_meas, out.twin_s
         self.hit_end_stop = out.hit_end_stop
         if out.status == compiled_loop.DIVERGED:
+            if desired is not None and out.tick == desired.stop:  # after the rig's, as they came
+                callbacks.mujoco_warnings().extend(desired.warnings)
             self._diverged()
         if out.status == compiled_loop.BEYOND_STROKE:
             self._beyond_stroke()
