@@ -258,12 +258,19 @@ def _alive(pid: int) -> bool:
         return False
 
 
+LEAD_PI = f"{Path(__file__).parents[1] / 'examples/plugins/lead_pi.py'}:LeadPI"
+
+
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="reads worker processes from /proc")
+@pytest.mark.parametrize("pool", ["processes", "threads"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=lambda s: s.name)
-def test_a_signal_ends_a_sweep_with_its_finished_runs_and_no_workers(tmp_path, sig):
+def test_a_signal_ends_a_sweep_with_its_finished_runs_and_no_workers(tmp_path, sig, pool):
+    """A plug-in controller's runs go to worker processes, compiled ones to threads (whose runs
+    under way halt within a tick)."""
     path = scene(tmp_path)
     # One short run finishes first; the two workers are then 30 s (simulated) into the others.
-    p = _start("sweep", path, "--case", "a", "--set", "sim.duration=0.2,30,30,30", "--workers", "2",
+    plugin = ["--set", f"controller.type={LEAD_PI}"] if pool == "processes" else []
+    p = _start("sweep", path, "--case", "a", "--set", "sim.duration=0.2,30,30,30", *plugin, "--workers", "2",
                "--out", "sw", cwd=tmp_path)
     runs = tmp_path / "sw" / "runs"
     while not (runs.is_dir() and any(runs.glob("*.json"))):
@@ -276,7 +283,7 @@ def test_a_signal_ends_a_sweep_with_its_finished_runs_and_no_workers(tmp_path, s
     assert time.monotonic() - t0 < 3.0  # the workers are stopped, not waited for
     assert p.returncode == 128 + sig and err.strip().endswith("famsim: interrupted (a run writes nothing; "
                                                               "a sweep keeps its finished runs)")
-    assert len(workers) == 2
+    assert len(workers) == (2 if pool == "processes" else 0)
     deadline = time.monotonic() + 2.0
     while any(map(_alive, workers)) and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -24,12 +24,14 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+import numpy as np
+
 from famsim.config.scene import (BridgeConfig, CaseConfig, ControllerConfig, CylinderConfig, FrictionConfig,
                                  SensorConfig, ValveConfig)
 from famsim.errors import DivergenceError
 from famsim.records import Record
 from famsim.sim import compiled
-from famsim.sim.simulation import Simulation
+from famsim.sim.simulation import Halted, Simulation
 
 
 def supports(case: CaseConfig) -> bool:
@@ -80,8 +82,8 @@ class _Worker:
     """One thread's simulation, kept while the cases it is given share its structure; compiled
     runs read their twin from ``twins``."""
 
-    def __init__(self, twins: _Twins) -> None:
-        self.twins = twins
+    def __init__(self, twins: _Twins, halt: np.ndarray) -> None:
+        self.twins, self.halt = twins, halt
         self.key: str | None = None
         self.sim: Simulation | None = None
 
@@ -90,6 +92,7 @@ class _Worker:
         if key is None or key != self.key:
             self.close()
             self.sim = Simulation(case)
+            self.sim.halt = self.halt
             self.key = key
         else:
             self.sim.set_controller(case.controller)
@@ -119,19 +122,19 @@ def imap(cases: Sequence[CaseConfig], threads: int = 1,
 
     ``then`` runs in the worker thread (a summary of the record, say), so the record need not
     outlive it. A DivergenceError is a result (``record`` None); any other error stops the batch
-    and is raised here. Closing the iterator early (an interrupt) lets the running runs finish
-    and starts no more."""
+    and is raised here. Closing the iterator early (an interrupt) halts the compiled runs under
+    way within a tick (a Python-loop run finishes) and starts no more."""
     todo: queue.SimpleQueue = queue.SimpleQueue()
     for i, case in enumerate(cases):
         todo.put((i, case))
     done: queue.SimpleQueue = queue.SimpleQueue()
-    stop = threading.Event()
+    halt = np.zeros(1, dtype=np.int8)  # set: the compiled runs under way stop within a tick
     twins = _Twins()
 
     def work() -> None:
-        worker = _Worker(twins)
+        worker = _Worker(twins, halt)
         try:
-            while not stop.is_set():
+            while not halt[0]:
                 try:
                     i, case = todo.get_nowait()
                 except queue.Empty:
@@ -141,6 +144,8 @@ def imap(cases: Sequence[CaseConfig], threads: int = 1,
                 except DivergenceError as exc:
                     rec, err = None, exc
                 done.put((i, then(case, rec, err), None))
+        except Halted:
+            pass
         except BaseException as exc:  # noqa: BLE001 -- handed to the caller's thread
             done.put((-1, None, exc))
         finally:
@@ -163,7 +168,7 @@ def imap(cases: Sequence[CaseConfig], threads: int = 1,
                 raise exc
             yield i, result
     finally:
-        stop.set()
+        halt[0] = 1
         for t in pool:
             t.join()
 

@@ -49,7 +49,7 @@ _T, _X_DES, _X_REF, _X_ACT, _F, _P_A, _P_B, _U, _SPOOL, _V_REF = (COLUMNS.index(
 SPOOL_BOUND = 100.0
 
 # What the loop returns in its status: the run ended, or at which check it stopped.
-OK, DIVERGED, BEYOND_STROKE = 0, 1, 2
+OK, DIVERGED, BEYOND_STROKE, HALTED = 0, 1, 2, 3
 
 # Where the addresses of the C functions sit in the loop's function table.
 _FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _RNE_POST, _SENSOR_ACC, _CLOCK = range(9)
@@ -230,11 +230,12 @@ def _loop_kernel(stamp: int):
     """The loop, a closure over the physics kernels' stamp (see :func:`kernels_stamp`)."""
 
     @njit(cache=True, nogil=True)
-    def run(c, rig, twin, fns, clock, state, data, mu_pressure, desired, twin_stop):
+    def run(c, rig, twin, fns, clock, state, data, mu_pressure, desired, twin_stop, halt):
         """Ticks 0..n_ticks from rest as ``Simulation._tick``; returns (status, the tick it stopped
         at, hit end stop) and the end state in ``state``. A non-empty ``desired`` is the twin's
         x_des of every tick, run before (:func:`twin_run`; ``twin_stop`` the tick its checks
-        stopped it at, -1 for none): the twin is then not stepped here."""
+        stopped it at, -1 for none): the twin is then not stepped here. ``halt[0]`` set (by another
+        thread) stops the run after the tick under way."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
         shared = len(desired) > 0
         x = v = integral = z1 = z2 = u = f_meas = twin_ns = 0.0
@@ -355,15 +356,18 @@ def _loop_kernel(stamp: int):
             if abs(x) > c.half_stroke:
                 status = BEYOND_STROKE
                 break
+            if halt[0]:
+                status = HALTED
+                break
         state[S_X], state[S_V], state[S_INTEGRAL] = x, v, integral
         state[S_Z1], state[S_Z2], state[S_PRIMED] = z1, z2, 1.0 if primed else 0.0
         state[S_U], state[S_F], state[S_TWIN_NS] = u, f_meas, twin_ns
         return status, tick, end_stop
 
     @njit(cache=True, nogil=True)
-    def twin(c, plant, fns, clock, desired):
+    def twin(c, plant, fns, clock, desired, halt):
         """The twin alone through the ticks of ``run``: its x_des of every tick into ``desired``;
-        returns the tick its checks stopped it at (-1: none) and its wall time, ns."""
+        returns the tick its checks stopped it at (-1: none; -2: halted) and its wall time, ns."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
         ts = np.zeros(2, dtype=np.int64)
         t0 = _now(fns, clock, ts)
@@ -376,6 +380,9 @@ def _loop_kernel(stamp: int):
             if _twin_failed(plant):
                 stop = k + 1
                 desired[k + 1:] = np.nan
+                break
+            if halt[0]:
+                stop = -2
                 break
         return stop, _now(fns, clock, ts) - t0
 
@@ -405,6 +412,9 @@ def _twin_failed(twin) -> bool:
 
 
 # ----------------------------------------------------------------------------- the driver
+
+
+_NO_HALT = np.zeros(1, dtype=np.int8)
 
 
 @dataclass(frozen=True)
@@ -465,22 +475,26 @@ class CompiledRun:
                     float(controller.gain_up), float(controller.gain_down), *self.mu)
 
     def desired(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
-                pressure: list[float]) -> Desired:
-        """The twin alone from rest (after ``Simulation.reset``, callbacks installed)."""
+                pressure: list[float], halt: np.ndarray | None = None) -> Desired | None:
+        """The twin alone from rest (after ``Simulation.reset``, callbacks installed); None when
+        ``halt`` stopped it."""
         if not _callbacks_seen():
             raise FamsimError("the compiled loop's libmujoco has no famsim callbacks installed")
         x_des = np.empty(self.case.n_ticks + 1)
         stop, ns = _kernel()[1](self._loop(load, controller, cell, lvdt, pressure), self.twin, _functions(),
-                                time.CLOCK_MONOTONIC, x_des)
+                                time.CLOCK_MONOTONIC, x_des, _NO_HALT if halt is None else halt)
+        if stop == -2:
+            return None
         x_des.flags.writeable = False
         return Desired(x_des, int(stop), 1e-9 * float(ns))
 
     def run(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
             pressure: list[float], data: np.ndarray, mu_pressure: np.ndarray | None,
-            desired: Desired | None = None) -> Outcome:
+            desired: Desired | None = None, halt: np.ndarray | None = None) -> Outcome:
         """All ticks from rest (after ``Simulation.reset``, callbacks installed); fills ``data``
         (and ``mu_pressure``) up to the tick the run stopped at. With ``desired`` (the same case's
-        twin, :meth:`desired`) the twin is read from it instead of stepped."""
+        twin, :meth:`desired`) the twin is read from it instead of stepped. ``halt``: a one-element
+        int8 array that stops the run (status HALTED) when another thread sets it."""
         if not _callbacks_seen():
             raise FamsimError("the compiled loop's libmujoco has no famsim callbacks installed")
         state = np.zeros(N_STATE)
@@ -488,7 +502,7 @@ class CompiledRun:
         given, stop = (desired.x_des, desired.stop) if desired is not None else (np.empty(0), -1)
         status, tick, end_stop = _kernel()[0](self._loop(load, controller, cell, lvdt, pressure), self.rig,
                                               self.twin, _functions(), time.CLOCK_MONOTONIC, state, data, trace,
-                                              given, stop)
+                                              given, stop, _NO_HALT if halt is None else halt)
         load.x, load.v = float(state[S_X]), float(state[S_V])
         controller.integral = float(state[S_INTEGRAL])
         if cell.filter is not None:

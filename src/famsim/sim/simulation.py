@@ -48,6 +48,11 @@ from famsim.sim.task import JointTask
 _T, _X_DES, _X_REF, _X_ACT, _F, _P_A, _P_B, _U, _SPOOL, _V_REF = (COLUMNS.index(c) for c in COLUMNS)
 
 
+class Halted(Exception):
+    """A compiled run stopped from another thread through :attr:`Simulation.halt` (a batch being
+    interrupted): no result."""
+
+
 @dataclass(frozen=True)
 class Snapshot:
     """Everything needed to resume a run exactly: MuJoCo states (act holds the chamber psi and
@@ -126,6 +131,7 @@ class Simulation:
         self.hit_end_stop = False
         self._u = self._f_meas = self._x_des_prev = self._twin_wall = 0.0
         self._compiled = None
+        self.halt: np.ndarray | None = None  # a one-element int8 array another thread may set: Halted
         if compiled and compiled_loop.supports(case):
             self._compiled = compiled_loop.CompiledRun(
                 case, self.rig_model, self.rig, self.idx, self.direct_model, self.direct, self._direct_fams,
@@ -466,7 +472,10 @@ class Simulation:
             raise ValueError(f"case {self.case.name!r}: only a compiled run reads a shared twin")
         self.reset()
         with callbacks.installed():
-            out = self._compiled.desired(self.load, self.controller, self.load_cell, self.lvdt, self.pressure)
+            out = self._compiled.desired(self.load, self.controller, self.load_cell, self.lvdt, self.pressure,
+                                         self.halt)
+            if out is None:
+                raise Halted(f"case {self.case.name!r}: the twin's run halted")
             warned = callbacks.mujoco_warnings()
             out = dataclasses.replace(out, warnings=tuple(warned))
             warned.clear()
@@ -500,7 +509,7 @@ class Simulation:
 
     def _run_compiled(self, data: np.ndarray, trace: _Trace, desired: compiled_loop.Desired | None) -> None:
         out = self._compiled.run(self.load, self.controller, self.load_cell, self.lvdt, self.pressure, data,
-                                 trace.mu_pressure, desired)
+                                 trace.mu_pressure, desired, self.halt)
         self.tick, self._u, self._f_meas, self._twin_wall = out.tick, out.u, out.f_meas, out.twin_s
         self.hit_end_stop = out.hit_end_stop
         if out.status == compiled_loop.DIVERGED:
@@ -509,6 +518,8 @@ class Simulation:
             self._diverged()
         if out.status == compiled_loop.BEYOND_STROKE:
             self._beyond_stroke()
+        if out.status == compiled_loop.HALTED:
+            raise Halted(f"case {self.case.name!r}: halted at t = {self.time:.4f} s")
 
 
 class _Trace:
