@@ -2,16 +2,18 @@
 
 For each model option (full-order, reduced-order) this finds the largest physics step whose
 halving changes x_act by < 0.1 % of its peak (Table 1 case m = 5, zeta = 1, controller pi, the
-most sensitive one), then times on one core, best of several repeats taken in turn (so that the
-ratios compare timings of the same moment on a shared machine):
+most sensitive one); the fast model runs at one step per 1 ms tick and is judged by its NRMSE
+against the full model instead. Then it times on one core, best of several repeats taken in
+turn (so that the ratios compare timings of the same moment on a shared machine):
   - emulation: the rig with the admittance controller and the recording, as `famsim run` times
     it (wall_s), through the Python tick loop and through the compiled one;
   - case: what a user waits for, rig + desired twin + recording (wall_s + wall_desired_s);
   - bare mj_step: the same rig model stepped along the same trajectory, in compiled code, by
     nothing but mj_step (the recorded pressure and valve command held over each tick): the
     floor any emulation loop on this model and step could reach;
-(the whole `famsim run`, on all cores: bench_main_job.py). JIT compiles are warmed up first and not counted. Targets (issue 11): compiled
-emulation >= 0.9x bare mj_step, a compiled case >= 40x real time at h = 2e-4 s.
+(the whole `famsim run`, on all cores: bench_main_job.py). JIT compiles are warmed up first and
+not counted. Targets (issue 11): compiled emulation >= 0.9x bare mj_step, a compiled case >= 40x
+real time at h = 2e-4 s, the fast model >= 200x real time.
 
     python benchmarks/bench_run.py
 """
@@ -54,6 +56,24 @@ def converged_step(model: str) -> tuple[float, float]:
         if change < 1e-3:
             return h, change
     raise RuntimeError(f"{model}: no converged step in {STEPS}")
+
+
+FAST_STEP = 1e-3  # the fast model's point: one physics step per 1 ms control tick
+
+
+def fast_step() -> tuple[float, float]:
+    """The fast model at FAST_STEP, not searched: (h, the change when halving it). Its accuracy is
+    judged against the full model (:func:`fast_nrmse`), not by its own convergence."""
+    a = Simulation(case("fast", FAST_STEP, duration=1.5)).run()["x_act"]
+    b = Simulation(case("fast", FAST_STEP / 2, duration=1.5)).run()["x_act"]
+    return FAST_STEP, float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def fast_nrmse(ctl: str) -> float:
+    """x_act NRMSE of the fast model at FAST_STEP against the full model at the default step."""
+    full = Simulation(case("full", 2e-4, ctl)).run()["x_act"]
+    fast = Simulation(case("fast", FAST_STEP, ctl)).run()["x_act"]
+    return float(np.sqrt(np.mean((fast - full) ** 2)) / np.max(np.abs(full)))
 
 
 _MJ_STEP = ctypes.CDLL(str(min(Path(mujoco.__file__).parent.glob("libmujoco.so*")))).mj_step
@@ -127,17 +147,24 @@ def main() -> None:
     print(f"{'model':<14} {'h (s)':>8} {'dx(h/2)':>8} {'python':>7} {'compiled':>8} {'bare':>6} {'c/bare':>7} "
           f"{'python':>7} {'compiled':>8} {'bare':>6} {'python':>7} {'compiled':>8} {'bare':>6} {'c/bare':>7} "
           f"{'c/py':>6}")
-    for model in ("full", "reduced"):
-        h, change = converged_step(model)
+    rtf = {}
+    for model in ("full", "reduced", "fast"):
+        h, change = fast_step() if model == "fast" else converged_step(model)
         for ctl in ("pi", "pi_ff"):
             t = timings(model, h, ctl)
             r = {k: 3.0 / v for k, v in t.items()}
+            rtf[model, ctl] = r
             print(f"{model + ' ' + ctl:<14} {h:>8.1e} {100 * change:>7.3f}% {r['python']:>7.1f} {r['compiled']:>8.1f} "
                   f"{r['bare']:>6.1f} {t['bare'] / t['compiled']:>6.2f}x {r['python case']:>7.1f} "
                   f"{r['compiled case']:>8.1f} {r['bare case']:>6.1f} {r['python case cpu']:>7.1f} "
                   f"{r['compiled case cpu']:>8.1f} {r['bare case cpu']:>6.1f} "
                   f"{t['bare case cpu'] / t['compiled case cpu']:>6.2f}x "
                   f"{t['python case cpu'] / t['compiled case cpu']:>5.2f}x")
+    for ctl in ("pi", "pi_ff"):
+        full, fast = rtf["full", ctl], rtf["fast", ctl]
+        print(f"fast / full, {ctl}: compiled emulation {fast['compiled'] / full['compiled']:.2f}x, "
+              f"compiled case (CPU) {fast['compiled case cpu'] / full['compiled case cpu']:.2f}x; "
+              f"x_act NRMSE of fast at 1 ms against full at its step: {100 * fast_nrmse(ctl):.3f} % of the peak")
     print("\nthe whole `famsim run` on all cores: benchmarks/bench_main_job.py")
 
 

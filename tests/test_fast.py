@@ -23,26 +23,34 @@ def test_the_fast_force_and_the_joint_damper_make_the_reduced_force(u, v):
 
 
 def test_the_damper_is_stepped_implicitly_and_the_load_cell_reads_that_acceleration():
-    """Backward Euler in the damper: one step takes a sliding piston's velocity to
-    M / (M + h B) of what explicit Euler would add, with B = viscous friction + fast_kv."""
+    """Backward Euler in the damper: one step changes a sliding piston's velocity by
+    M / (M + h B) of what explicit Euler would, B = viscous friction + fast_kv; the load cell
+    reads what MuJoCo's force sensor gives at that acceleration."""
     import mujoco
 
     from famsim.physics import callbacks
 
     c = case(cylinder={"model": "fast"}, sim=ONE_STEP)
     sim = Simulation(c)
-    m, d = sim.rig_model, sim.rig
+    m, d, sensor = sim.rig_model, sim.rig, sim.idx.force_sensor
     b = c.friction.viscous + c.cylinder.fast_kv
     assert m.dof_damping[0] == b
+    ratio = c.cylinder.moving_mass / (c.cylinder.moving_mass + 1e-3 * b)
     d.qvel[0] = 0.05
     with callbacks.installed():
         mujoco.mj_forward(m, d)
         explicit = float(d.qacc[0])
+        read = d.sensordata[sensor] + sim._cell_gain * explicit
+        d.qacc[0] = explicit * ratio
+        mujoco.mj_rnePostConstraint(m, d)
+        mujoco.mj_sensorAcc(m, d)
+        assert read == pytest.approx(d.sensordata[sensor], rel=1e-9, abs=1e-9)
+        assert abs(read - d.sensordata[sensor]) < 1e-6 * abs(sim._cell_gain * explicit)  # not a no-op
+        d.qacc[0] = explicit
         mujoco.mj_Euler(m, d)
-    mass = c.cylinder.moving_mass
-    assert sim._accel_scale == pytest.approx(mass / (mass + 1e-3 * b))
-    assert (d.qvel[0] - 0.05) / 1e-3 == pytest.approx(explicit * sim._accel_scale, rel=1e-12)
+    assert (d.qvel[0] - 0.05) / 1e-3 == pytest.approx(explicit * ratio, rel=1e-12)
     assert abs(explicit) * 1e-3 > 0.05  # explicit Euler would overshoot v = 0 (h B / M = 67)
+    assert Simulation(case())._cell_gain == 0.0  # the full model reads MuJoCo's sensor as it is
 
 
 def test_fast_is_stable_at_one_step_per_tick_where_the_reduced_model_is_refused():

@@ -52,9 +52,8 @@ SPOOL_BOUND = 100.0
 OK, DIVERGED, BEYOND_STROKE, HALTED = 0, 1, 2, 3
 
 # Where the addresses of the C functions sit in the loop's function table.
-_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _RNE_POST, _SENSOR_ACC, _CLOCK = range(9)
-_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon",
-                 "mj_rnePostConstraint", "mj_sensorAcc")
+_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _CLOCK = range(7)
+_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon")
 
 
 def supports(case: CaseConfig) -> bool:
@@ -172,7 +171,7 @@ class Loop(NamedTuple):
     act_adr: int
     spool: int
     has_chambers: bool
-    accel_scale: float  # the load cell's acceleration from Euler's implicit damper, 0: MuJoCo's as is
+    cell_gain: float  # the load cell's reading per qacc to read Euler's (fast model), else 0
     cyl: np.ndarray  # cylinder parameter vector
     l0: float
     twin_tendon: int
@@ -233,8 +232,8 @@ def _loop_kernel(stamp: int):
     def run(c, rig, twin, fns, clock, state, data, mu_pressure, desired, twin_stop, halt):
         """Ticks 0..n_ticks from rest as ``Simulation._tick``; returns (status, the tick it stopped
         at, hit end stop) and the end state in ``state``. A non-empty ``desired`` is the twin's
-        x_des of every tick, run before (:func:`twin_run`; ``twin_stop`` the tick its checks
-        stopped it at, -1 for none): the twin is then not stepped here. ``halt[0]`` set (by another
+        x_des of every tick, run before (``twin`` below, :meth:`CompiledRun.desired`; ``twin_stop``
+        the tick its checks stopped it at, -1 for none): the twin is then not stepped here. ``halt[0]`` set (by another
         thread) stops the run after the tick under way."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
         shared = len(desired) > 0
@@ -248,13 +247,10 @@ def _loop_kernel(stamp: int):
             for a in rig.fams:
                 rig.ctrl[a] = p
             _mj(fns[_FORWARD], rig.model, rig.data)
-            if c.accel_scale:  # as Simulation._measure
-                qacc = rig.qacc[0]
-                rig.qacc[0] = qacc * c.accel_scale
-                _mj(fns[_RNE_POST], rig.model, rig.data)
-                _mj(fns[_SENSOR_ACC], rig.model, rig.data)
-                rig.qacc[0] = qacc
-            f = c.force_axis_sign * rig.sensordata[c.force_sensor] + c.cell_noise[k]
+            raw = rig.sensordata[c.force_sensor]
+            if c.cell_gain:  # as Simulation._measure
+                raw += c.cell_gain * rig.qacc[0]
+            f = c.force_axis_sign * raw + c.cell_noise[k]
             fs = c.full_scale
             if f > fs:
                 f = fs
@@ -431,7 +427,7 @@ class Desired:
 
 @dataclass(frozen=True)
 class Outcome:
-    status: int  # OK, DIVERGED or BEYOND_STROKE
+    status: int  # OK, DIVERGED, BEYOND_STROKE or HALTED
     tick: int  # the tick the run stopped at (n_ticks when it ran through)
     hit_end_stop: bool
     u: float  # the command held from the last tick
@@ -446,13 +442,13 @@ class CompiledRun:
 
     def __init__(self, case: CaseConfig, rig_model: mujoco.MjModel, rig: mujoco.MjData, idx: RigIndex,
                  direct_model: mujoco.MjModel, direct: mujoco.MjData, direct_fams: tuple[int, ...],
-                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray, accel_scale: float) -> None:
+                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray, cell_gain: float) -> None:
         self.case = case
         self.rig = _plant(rig_model, rig, idx.fams)
         self.twin = _plant(direct_model, direct, direct_fams)
         self._keep = (rig_model, rig, direct_model, direct)  # the owners of the views and addresses
         self.idx, self.direct_tendon, self.cylinder, self.cyl = idx, direct_tendon, cylinder, cyl
-        self.accel_scale = accel_scale
+        self.cell_gain = cell_gain
         # the first FAM of each MU: the one whose pressure the trace records
         first = [idx.fams[mu_of.index(j)] for j in range(len(case.bundle.mu_fams))]
         user = rig_model.actuator_user[first]
@@ -467,7 +463,7 @@ class CompiledRun:
         ctl = (controller.kp, controller.ki, controller.dt, controller.u_max)
         return Loop(case.n_ticks, case.substeps, 1.0 / case.controller.rate_hz, idx.qpos, idx.force_sensor,
                     idx.force_axis_sign, idx.cylinder, idx.act_adr, self.cylinder.spool,
-                    self.cylinder.has_chambers, self.accel_scale, self.cyl, float(case.fam.L0), self.direct_tendon,
+                    self.cylinder.has_chambers, self.cell_gain, self.cyl, float(case.fam.L0), self.direct_tendon,
                     0.5 * case.cylinder.stroke, np.asarray(pressure, dtype=np.float64),
                     np.asarray(cell.noise, dtype=np.float64), np.asarray(lvdt.noise, dtype=np.float64),
                     float(cell.full_scale), float(cell.tare), flt is not None, *map(float, b),

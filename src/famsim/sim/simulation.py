@@ -102,7 +102,7 @@ class Simulation:
         # Views into MjData, looked up once: the tick loop is Python and runs 10^3 times per s.
         self._ctrl, self._qpos, self._sensordata = self.rig.ctrl, self.rig.qpos, self.rig.sensordata
         self.cyl = cylinder_vector(case)
-        self._accel_scale = self._sensor_accel_scale()
+        self._cell_gain = self._load_cell_gain()
         self.load: Load = emulated_load(case, self.dt)
         self._direct_rest = direct_rest(case, self.direct_model)
         self._direct_fams = RigIndex.of_fams(self.direct_model)
@@ -135,23 +135,34 @@ class Simulation:
         if compiled and compiled_loop.supports(case):
             self._compiled = compiled_loop.CompiledRun(
                 case, self.rig_model, self.rig, self.idx, self.direct_model, self.direct, self._direct_fams,
-                self._direct_tendon, self._mu_of, self.cylinder, self.cyl, self._accel_scale)
+                self._direct_tendon, self._mu_of, self.cylinder, self.cyl, self._cell_gain)
         self.reset()
 
-    def _sensor_accel_scale(self) -> float:
-        """qacc_Euler / qacc of the piston when the cylinder's damper is the joint's (fast model),
+    def _load_cell_gain(self) -> float:
+        """What the load cell's raw reading gains per m/s^2 of mj_forward's acceleration to read
+        the acceleration Euler applies, when the cylinder's damper is the joint's (fast model);
         else 0.
 
         MuJoCo's sensors see the explicit acceleration of mj_forward, but Euler integrates the
         joint damping implicitly: (M + h B) qacc_Euler = M qacc. With a stiff damper the two differ
-        by far (x 1/16 at 1 ms), and the load cell, which carries the clevis's inertia, would read
-        an acceleration the step never applies. The rig has one dof, so the ratio is a constant."""
+        by far (1 : 68 at 1 ms with the default fast_kv), and the load cell, which carries the
+        clevis's inertia, would read an acceleration the step never applies. The rig has one dof
+        (a slide), so the ratio r = M / (M + h B) is a constant, and the reading is affine in qacc
+        with a constant slope S, measured here with MuJoCo's own sensor pass: the reading at
+        qacc_Euler is the reading + S (r - 1) qacc."""
         if not self.cylinder.joint_damping(self.cyl):
             return 0.0
         m, d = self.rig_model, mujoco.MjData(self.rig_model)
         mujoco.mj_fwdPosition(m, d)
         mass = float(d.M[m.dof_Madr[0]])
-        return mass / (mass + m.opt.timestep * float(m.dof_damping[0]))
+        ratio = mass / (mass + m.opt.timestep * float(m.dof_damping[0]))
+        reading = []
+        for qacc in (0.0, 1.0):
+            d.qacc[0] = qacc
+            mujoco.mj_rnePostConstraint(m, d)
+            mujoco.mj_sensorAcc(m, d)
+            reading.append(float(d.sensordata[self.idx.force_sensor]))
+        return (reading[1] - reading[0]) * (ratio - 1.0)
 
     # ------------------------------------------------------------------ state
 
@@ -332,14 +343,10 @@ class Simulation:
             for a, mu in zip(i.fams, self._mu_of, strict=True):
                 self._ctrl[a] = cmds[mu]
         mujoco.mj_forward(self.rig_model, self.rig)
-        if self._accel_scale:  # the load cell sees the acceleration Euler applies
-            d = self.rig
-            qacc = d.qacc[0]
-            d.qacc[0] = qacc * self._accel_scale
-            mujoco.mj_rnePostConstraint(self.rig_model, d)
-            mujoco.mj_sensorAcc(self.rig_model, d)
-            d.qacc[0] = qacc
-        self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * self._sensordata[i.force_sensor])
+        raw = self._sensordata[i.force_sensor]
+        if self._cell_gain:  # the load cell sees the acceleration Euler applies
+            raw += self._cell_gain * self.rig.qacc[0]
+        self._f_meas = self.load_cell.read(self.tick, i.force_axis_sign * raw)
 
     def _actuate(self) -> None:
         i, d, m = self.idx, self.rig, self.rig_model
