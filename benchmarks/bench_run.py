@@ -164,7 +164,8 @@ def main() -> None:
         full, fast = rtf["full", ctl], rtf["fast", ctl]
         print(f"fast / full, {ctl}: compiled emulation {fast['compiled'] / full['compiled']:.2f}x, "
               f"compiled case (CPU) {fast['compiled case cpu'] / full['compiled case cpu']:.2f}x; "
-              f"x_act NRMSE of fast at 1 ms against full at its step: {100 * fast_nrmse(ctl):.3f} % of the peak")
+              f"x_act NRMSE of fast at 1 ms against full at its step: "
+              f"{100 * fast_nrmse(ctl):.3f} % of the peak")
     print("\nthe whole `famsim run` on all cores: benchmarks/bench_main_job.py")
 
 

@@ -48,8 +48,8 @@ def _timed(fn):
 
 
 def _strip(entries) -> str:
-    return json.dumps([{k: v for k, v in e.items() if k not in ("wall_s", "wall_desired_s")} for e in entries],
-                      sort_keys=True)
+    clock = ("wall_s", "wall_desired_s")
+    return json.dumps([{k: v for k, v in e.items() if k not in clock} for e in entries], sort_keys=True)
 
 
 def main() -> None:

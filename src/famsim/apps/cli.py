@@ -342,7 +342,8 @@ def main(argv: list[str] | None = None) -> int:
     sweep.add_argument("--set", action="append", metavar="KEY=VALUES",
                        help="dotted key and values: a,b,c or start:stop:n (repeatable)")
     sweep.add_argument("--case", help="sweep only this case of the scene")
-    sweep.add_argument("--workers", type=int, help="threads (every run compiled) or processes (default: all cores)")
+    sweep.add_argument("--workers", type=int,
+                       help="threads (every run compiled) or processes (default: all cores)")
     sweep.add_argument("--out", help="output folder (default: runs/<scene name>_sweep/)")
     sweep.add_argument("--rank", metavar="METRIC[:max]",
                        help="print the best runs by this metric and draw it (default emulation.nrmse, "

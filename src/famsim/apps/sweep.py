@@ -177,7 +177,8 @@ def run_sweep(runs: list[tuple[CaseConfig, dict]], out: Path, workers: int | Non
     ``label`` is the scene's name: the progress bar's, and the folder's marker (a sweep folder
     takes more sweeps of the same scene only). ``backend`` is ``processes`` (local, ``workers`` of
     them, default all cores: threads of this process when every run takes the compiled loop,
-    :mod:`famsim.sim.batch`, else processes) or ``ray`` (``ray.init(address=address)``; None starts a local cluster).
+    :mod:`famsim.sim.batch`, else processes) or ``ray`` (``ray.init(address=address)``; None
+    starts a local cluster).
     """
     out = Path(out)
     mark = Mark("sweep", label)

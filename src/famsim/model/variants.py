@@ -16,8 +16,8 @@ import numpy as np
 
 from famsim.config.scene import BundleConfig, CaseConfig, CylinderConfig
 from famsim.physics import bundle, fam, hydraulics as hy
-from famsim.physics.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_FAST, KIND_CYLINDER_REDUCED, KIND_FAM,
-                                      KIND_FAM_GAS, KIND_FAM_LAG, KIND_FAM_MU, actuator_user)
+from famsim.physics.callbacks import (ACTDIM, KIND_CYLINDER, KIND_CYLINDER_FAST, KIND_CYLINDER_REDUCED,
+                                      KIND_FAM, KIND_FAM_GAS, KIND_FAM_LAG, KIND_FAM_MU, actuator_user)
 from famsim.model.parameters import fam_vector
 
 NAN2 = (float("nan"), float("nan"))
@@ -103,7 +103,8 @@ class FastCylinder(ReducedOrderCylinder):
         return float(prm[hy.KV])
 
 
-_CYLINDERS: dict[str, type] = {"full": FullOrderCylinder, "reduced": ReducedOrderCylinder, "fast": FastCylinder}
+_CYLINDERS: dict[str, type] = {"full": FullOrderCylinder, "reduced": ReducedOrderCylinder,
+                               "fast": FastCylinder}
 
 
 def cylinder_variant(cfg: CylinderConfig) -> Cylinder:

@@ -233,8 +233,8 @@ def _loop_kernel(stamp: int):
         """Ticks 0..n_ticks from rest as ``Simulation._tick``; returns (status, the tick it stopped
         at, hit end stop) and the end state in ``state``. A non-empty ``desired`` is the twin's
         x_des of every tick, run before (``twin`` below, :meth:`CompiledRun.desired`; ``twin_stop``
-        the tick its checks stopped it at, -1 for none): the twin is then not stepped here. ``halt[0]`` set (by another
-        thread) stops the run after the tick under way."""
+        the tick its checks stopped it at, -1 for none): the twin is then not stepped here.
+        ``halt[0]`` set (by another thread) stops the run after the tick under way."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
         shared = len(desired) > 0
         x = v = integral = z1 = z2 = u = f_meas = twin_ns = 0.0
@@ -463,7 +463,8 @@ class CompiledRun:
         ctl = (controller.kp, controller.ki, controller.dt, controller.u_max)
         return Loop(case.n_ticks, case.substeps, 1.0 / case.controller.rate_hz, idx.qpos, idx.force_sensor,
                     idx.force_axis_sign, idx.cylinder, idx.act_adr, self.cylinder.spool,
-                    self.cylinder.has_chambers, self.cell_gain, self.cyl, float(case.fam.L0), self.direct_tendon,
+                    self.cylinder.has_chambers, self.cell_gain, self.cyl, float(case.fam.L0),
+                    self.direct_tendon,
                     0.5 * case.cylinder.stroke, np.asarray(pressure, dtype=np.float64),
                     np.asarray(cell.noise, dtype=np.float64), np.asarray(lvdt.noise, dtype=np.float64),
                     float(cell.full_scale), float(cell.tare), flt is not None, *map(float, b),
@@ -496,9 +497,9 @@ class CompiledRun:
         state = np.zeros(N_STATE)
         trace = mu_pressure if mu_pressure is not None else np.empty((len(data), 0))
         given, stop = (desired.x_des, desired.stop) if desired is not None else (np.empty(0), -1)
-        status, tick, end_stop = _kernel()[0](self._loop(load, controller, cell, lvdt, pressure), self.rig,
-                                              self.twin, _functions(), time.CLOCK_MONOTONIC, state, data, trace,
-                                              given, stop, _NO_HALT if halt is None else halt)
+        status, tick, end_stop = _kernel()[0](
+            self._loop(load, controller, cell, lvdt, pressure), self.rig, self.twin, _functions(),
+            time.CLOCK_MONOTONIC, state, data, trace, given, stop, _NO_HALT if halt is None else halt)
         load.x, load.v = float(state[S_X]), float(state[S_V])
         controller.integral = float(state[S_INTEGRAL])
         if cell.filter is not None:
