@@ -17,15 +17,19 @@ import viser
 from conftest import case
 from websockets.sync.client import connect
 
+from famsim.apps.frf import FrfOptions, excited_case, run_case
 from famsim.apps.view import LiveView, network_warning
+from famsim.apps.view.bode import AdmittanceRecord, bode_curves
 from famsim.apps.view.buffers import DecimatingBuffer, RingBuffer
 from famsim.apps.view.gui import envelope
 from famsim.apps.view.knobs import Rejected, case_with, clean
 from famsim.apps.view.pacing import IDLE_S, MAX_LAG_S, Meter, Pacer
 from famsim.apps.view.sources import WINDOW_S, LiveSource
 from famsim.config.paths import scene_path
-from famsim.config.scene import Scene, load_scene
+from famsim.config.scene import Scene, load_scene, with_overrides
 from famsim.errors import SceneError
+from famsim.metrics import frf as est
+from famsim.metrics.loop import desired_admittance
 from famsim.metrics.response import emulation_metrics
 from famsim.model.display import GHOST_GROW, bladder_scale, display_model
 from famsim.records import COLUMNS, load_recording, save_recording
@@ -203,6 +207,96 @@ def test_live_source_holds_a_bounded_window_and_the_batch_nrmse():
     assert src.step(5000) == 1000 and src.finished  # the end: fewer ticks than asked
     z = src.zeta()
     assert z.lin is not None and 0 < z.lin < 1
+
+
+def test_admittance_record_keeps_the_last_rows_and_their_felt_forces_computed_piecewise():
+    c = case()
+    rng = np.random.default_rng(1)
+    n = 1000
+    p, x_des, x_act = 2e5 + 1e4 * rng.standard_normal(n), 0.011 + 1e-3 * rng.random(n), 0.011 + 1e-3 * rng.random(n)
+    rec = AdmittanceRecord(300)
+    data = rec.data
+    for k in range(n):
+        rec.append(p[k], x_des[k], x_act[k])
+        if k % 70 == 0:  # an estimate now and then: only the rows added since get their forces
+            rec.rows(c)
+    rows = rec.rows(c)
+    assert rec.data is data and 300 <= len(rows) <= 600 and rec.first == n - len(rows)
+    np.testing.assert_array_equal(rows[:, 0], p[rec.first:])
+    np.testing.assert_array_equal(rows[:, 2], x_act[rec.first:])
+    # as famsim frf computes them over the whole record, the pressure steps blended in
+    np.testing.assert_allclose(rows[:, 3], est.felt_force(c, p, x_des)[rec.first:], rtol=1e-12)
+    np.testing.assert_allclose(rows[:, 4], est.felt_force(c, p, x_act)[rec.first:], rtol=1e-12)
+
+
+def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run():
+    """A multisine of 1 Hz lines after a 1 s lead-in: nothing is shown before two periods after
+    a settling one; then the panel's emulated and desired admittances, coherences and models
+    are famsim frf's on the same record, line for line."""
+    c, where = excited_case(case(ctrl="pi_ff"), FrfOptions(band=(1.0, 40.0), duration=4.0), "t.yaml", "cases[0]")
+    src = LiveSource(c)
+    src.step(2500)
+    b = src.bode()
+    assert not b.ready and b.status == ("Bode: not enough data yet: 0 of 2 periods of 1 s to average "
+                                        "(at t = 4.0 s)")
+    src.step(1000)
+    assert src.bode().status.startswith("Bode: not enough data yet: 1 of 2 periods")
+    src.step(10_000)
+    assert src.finished
+    b = src.bode()
+    r = run_case(c, where)
+    assert b.ready and b.span == (2000, 4000) and b.averages == 2 == r.summary["excitation"]["periods_averaged"]
+    np.testing.assert_allclose(b.f, r.emulated.f)
+    for shown, ref in ((b.emulated, r.emulated), (b.desired, r.desired)):
+        assert np.array_equal(np.isfinite(shown), ref.adequate) and ref.adequate.sum() >= 35
+        np.testing.assert_allclose(shown[ref.adequate], ref.h[ref.adequate], rtol=1e-9)
+    np.testing.assert_allclose(b.coherence_emu, r.emulated.coherence, rtol=1e-9)
+    np.testing.assert_allclose(b.analytic, desired_admittance(c, b.f))
+    np.testing.assert_allclose(b.model, r.emulated_lin)
+    assert b.min_coherence == est.min_coherence(2)
+    f_t = r.summary["transparency_hz"]
+    assert f_t is not None and f"transparency band {f_t:.1f} Hz" in b.status
+    # the page's curves: dB re 1 m/N and degrees, unwrapped
+    mag, phase = bode_curves(b.analytic)
+    assert mag[0] == pytest.approx(20 * math.log10(abs(desired_admittance(c, np.array([1.0]))[0])))
+    assert np.all(np.diff(phase) < 0) and -180 < phase[-1] < -170  # the mass line: towards -180
+
+
+def test_bode_panel_says_what_it_needs_and_starts_over_when_the_input_changes():
+    assert "needs a periodic pressure input" in LiveSource(case()).bode().status  # a step
+    sine = {"type": "sine", "amplitude": 2e4, "frequency_hz": 2.0}
+    src = LiveSource(case(duration=12.5, pressure=sine))
+    src.step(6000)  # segments of 2 s (4 cycles): a settling one, then two to average
+    b = src.bode()
+    assert b.ready and b.span == (2000, 6000) and len(b.f) == 1 and b.f[0] == pytest.approx(2.0)
+    assert np.isfinite(b.emulated[0]) and b.coherence_emu[0] > b.min_coherence  # the one line it excites
+    src.apply_live(with_overrides(src.case, pressure={**sine, "frequency_hz": 4.0}))
+    b = src.bode()  # another input from t = 6 s: a settling segment, then two of its own
+    assert not b.ready and b.status.endswith("0 of 2 periods of 2 s to average (at t = 12.0 s)")
+    src.step(6000)
+    b = src.bode()
+    assert b.ready and b.f[0] == pytest.approx(4.0) and b.span == (8000, 12000) and np.isfinite(b.emulated[0])
+
+
+def test_the_bode_panel_shows_the_estimate_on_the_page():
+    c, _ = excited_case(case(ctrl="pi_ff"), FrfOptions(band=(1.0, 40.0), duration=4.0), "t.yaml", "cases[0]")
+    v = LiveView(Scene("bode", (c,)), port=0)  # the loop not started: this test steps it
+    try:
+        v._slow()
+        assert v.gui.bode.status.content.startswith("Bode: not enough data yet")
+        v.source.step(10_000)
+        v._slow()
+        b = v.source.bode()
+        assert v.gui.bode.status.content == b.status and "averaged" in b.status
+        f, emu_db, des_db, analytic_db, model_db = v.gui.bode.magnitude.data
+        np.testing.assert_allclose(f, b.f)
+        np.testing.assert_allclose(emu_db, 20 * np.log10(np.abs(b.emulated)))
+        np.testing.assert_allclose(analytic_db, 20 * np.log10(np.abs(b.analytic)))
+        _, coh_emu, _, needed = v.gui.bode.coherence.data
+        np.testing.assert_allclose(coh_emu, b.coherence_emu)
+        assert np.all(needed == est.min_coherence(2))
+    finally:
+        v.close()
 
 
 # ----------------------------------------------------------------------------- the page

@@ -128,6 +128,7 @@ class LiveView:
 
     def _slow(self) -> None:
         self.gui.zeta.value = zeta_text(self.source.zeta())
+        self.gui.bode.update(self.source.bode())
 
     def _ended(self) -> bool:
         if self.gui.loop.value:

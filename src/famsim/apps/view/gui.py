@@ -17,6 +17,7 @@ import numpy as np
 import viser
 from viser import uplot
 
+from famsim.apps.view.bode import BodeData, bode_curves
 from famsim.apps.view.buffers import RingBuffer
 from famsim.apps.view.knobs import CHOICES, FOLDERS, SLIDERS, Choice, Knob
 from famsim.apps.view.pacing import REFRESH_HZ, Stats
@@ -140,6 +141,48 @@ class Plots:
             self.efficiency.data = (rows[:, 0], rows[:, 2])
 
 
+_BODE = (("emulated", "#d62728", True), ("desired (twin)", "#222222", True),
+         ("1/(ms²+cs+k)", "#7f7f7f", False), ("linear loop model", "#1f77b4", False))
+
+
+def _bode_plot(gui, title: str, labels: tuple[tuple[str, str, bool], ...]) -> viser.GuiUplotHandle:
+    """A plot over log frequency: estimates as dots (NaN: not good enough), models as lines."""
+    series = (uplot.Series(label="f (Hz)"),) + tuple(
+        uplot.Series(label=lab, stroke=col, width=0.0, points=uplot.Series_Points(show=True, size=5, fill=col))
+        if dots else uplot.Series(label=lab, stroke=col, width=1.5)
+        for lab, col, dots in labels)
+    empty = tuple(np.ones(1) for _ in range(len(labels) + 1))
+    return gui.add_uplot(data=empty, series=series, title=title,
+                         scales={"x": uplot.Scale(time=False, distr=3, log=10), "y": uplot.Scale(auto=True)},
+                         legend=uplot.Legend(show=True), aspect=2.0)
+
+
+class BodePanel:
+    """The admittance the FAM feels, estimated from the run so far (:mod:`famsim.apps.view.bode`):
+    magnitude and phase of the emulated and desired estimates beside the analytic and linear
+    models, and the coherence of each against the threshold it needs."""
+
+    def __init__(self, gui) -> None:
+        with gui.add_folder("Bode (run so far)", expand_by_default=False):
+            self.status = gui.add_markdown("Bode: not enough data yet")  # wraps, where a text field cuts
+            self.magnitude = _bode_plot(gui, "|X/F| (dB re 1 m/N)", _BODE)
+            self.phase = _bode_plot(gui, "phase of X/F (deg)", _BODE)
+            self.coherence = _bode_plot(gui, "coherence", (("emulated", "#d62728", True),
+                                                           ("desired (twin)", "#222222", True),
+                                                           ("needed", "#2ca02c", False)))
+
+    def update(self, data: BodeData) -> None:
+        self.status.content = data.status
+        if not data.ready:
+            return
+        f = data.f
+        model = data.model if data.model is not None else np.full(len(f), np.nan, complex)
+        curves = [bode_curves(h) for h in (data.emulated, data.desired, data.analytic, model)]
+        self.magnitude.data = (f, *(c[0] for c in curves))
+        self.phase.data = (f, *(c[1] for c in curves))
+        self.coherence.data = (f, data.coherence_emu, data.coherence_des, np.full(len(f), data.min_coherence))
+
+
 class Gui:
     """Every handle of the page. ``knobs`` are built only for a live source (a recording
     cannot be tuned), the timeline only for a recording of length ``timeline``."""
@@ -171,6 +214,7 @@ class Gui:
             self.nrmse = gui.add_text("NRMSE so far (%)", NONE, disabled=True)
             self.zeta = gui.add_text("zeta_app act / des / lin", NONE, disabled=True)
         self.plots = Plots(gui)
+        self.bode = BodePanel(gui)
         self.sliders: dict[Knob, viser.GuiSliderHandle] = {}
         self.choices: dict[Choice, viser.GuiDropdownHandle] = {}
         for folder in FOLDERS if knobs else ():

@@ -3,7 +3,8 @@
 A source steps (or replays) one control tick at a time and answers, at a cost independent of
 how long it has run: the latest frame to pose the 3D scene, the rows of the plot window (a
 ring buffer), the NRMSE so far (:class:`famsim.metrics.response.RunningNrmse`) and the ζ_app
-readouts (on a decimating buffer of the whole run, read every few seconds).
+readouts (on a decimating buffer of the whole run, read every few seconds), and the Bode panel's
+admittances (from the last RECORD_S / 2 to RECORD_S of the run, :mod:`famsim.apps.view.bode`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from famsim.apps.view.bode import RECORD_S, AdmittanceRecord, BodeData, estimate
 from famsim.apps.view.buffers import DecimatingBuffer, RingBuffer
 from famsim.config.scene import CaseConfig
 from famsim.metrics.linear import linearized
@@ -81,6 +83,9 @@ class Source(Protocol):
     def mus(self) -> MuState | None:
         """The motor units now, for a bundle; None otherwise."""
 
+    def bode(self) -> BodeData:
+        """The admittances estimated from the run so far (or why not yet)."""
+
     def close(self) -> None:
         """Done: let go of what the run holds (an external controller's link)."""
 
@@ -131,12 +136,14 @@ class LiveSource:
         sim = Simulation(case)
         self.sim, self.case = sim, case
         self.rows = RingBuffer(round(WINDOW_S / sim.dt) + 1, len(COLUMNS))
+        self.record = AdmittanceRecord(round(0.5 * RECORD_S / sim.dt))
         self._first = np.asarray(sim.sample())
         self.metrics.reset()
 
     def reset(self) -> None:
         self.sim.reset()
         self.rows.clear()
+        self.record.clear()
         self.metrics.reset()
 
     def close(self) -> None:
@@ -144,10 +151,13 @@ class LiveSource:
 
     def apply_live(self, case: CaseConfig) -> None:
         """Take ``case``'s pressure input and controller from the present tick on."""
-        if case.pressure != self.sim.case.pressure:
-            self.sim.set_pressure(case.pressure)
-        if case.controller != self.sim.case.controller:
-            self.sim.set_controller(case.controller)
+        sim = self.sim
+        if case.pressure != sim.case.pressure or case.controller != sim.case.controller:
+            self.record.since = sim.tick  # another input or loop: the admittance estimate starts over
+        if case.pressure != sim.case.pressure:
+            sim.set_pressure(case.pressure)
+        if case.controller != sim.case.controller:
+            sim.set_controller(case.controller)
 
     @property
     def dt(self) -> float:
@@ -162,13 +172,15 @@ class LiveSource:
         return self.sim.finished
 
     def step(self, n: int) -> int:
-        sim, rows, metrics = self.sim, self.rows, self.metrics
+        sim, rows, metrics, record, pressure = self.sim, self.rows, self.metrics, self.record, self.sim.pressure
         for k in range(n):
             if sim.finished:
                 return k
+            p = pressure[sim.tick]  # the input of the tick about to be stepped (the record's pressure)
             row = sim.step()
             rows.append(row)
             metrics.add(row)
+            record.append(p, row[_X_DES], row[_X_ACT])
         return n
 
     def _row(self) -> np.ndarray:
@@ -192,6 +204,9 @@ class LiveSource:
 
     def zeta(self) -> Zeta:
         return self.metrics.zeta(self.sim.case)
+
+    def bode(self) -> BodeData:
+        return estimate(self.record, self.sim.case)
 
     def mus(self) -> MuState | None:
         sim = self.sim
@@ -217,6 +232,7 @@ class ReplaySource:
         self._q = recording.get("limb_qpos")
         self._window = round(WINDOW_S / self._dt) + 1
         self.metrics = _Metrics()
+        self.record = AdmittanceRecord(round(0.5 * RECORD_S / self._dt))
         self.tick = 0
         self._fed = 0  # rows the metrics have seen: 0 .. _fed - 1
         self._catch_up()
@@ -241,9 +257,13 @@ class ReplaySource:
         """Feed the metrics up to the present row (from the start again after a seek back)."""
         if self._fed > self.tick + 1:
             self.metrics.reset()
+            self.record.clear()
             self._fed = 0
+        pressure = self.recording["pressure"]
         for k in range(self._fed, self.tick + 1):
-            self.metrics.add(self.data[k])
+            row = self.data[k]
+            self.metrics.add(row)
+            self.record.append(float(pressure[k]), row[_X_DES], row[_X_ACT])
         self._fed = self.tick + 1
 
     def step(self, n: int) -> int:
@@ -278,6 +298,9 @@ class ReplaySource:
 
     def zeta(self) -> Zeta:
         return self.metrics.zeta(self.case)
+
+    def bode(self) -> BodeData:
+        return estimate(self.record, self.case)
 
     def mus(self) -> MuState | None:
         return None  # a recording keeps no MU state the plot could show
