@@ -213,7 +213,8 @@ def test_admittance_record_keeps_the_last_rows_and_their_felt_forces_computed_pi
     c = case()
     rng = np.random.default_rng(1)
     n = 1000
-    p, x_des, x_act = 2e5 + 1e4 * rng.standard_normal(n), 0.011 + 1e-3 * rng.random(n), 0.011 + 1e-3 * rng.random(n)
+    p = 2e5 + 1e4 * rng.standard_normal(n)
+    x_des, x_act = 0.011 + 1e-3 * rng.random(n), 0.011 + 1e-3 * rng.random(n)
     rec = AdmittanceRecord(300)
     data = rec.data
     for k in range(n):
@@ -229,11 +230,14 @@ def test_admittance_record_keeps_the_last_rows_and_their_felt_forces_computed_pi
     np.testing.assert_allclose(rows[:, 4], est.felt_force(c, p, x_act)[rec.first:], rtol=1e-12)
 
 
+SHORT_FRF = FrfOptions(band=(1.0, 40.0), duration=4.0)  # 1 s lead-in, 1 Hz lines: 1 settles, 2 averaged
+
+
 def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run():
     """A multisine of 1 Hz lines after a 1 s lead-in: nothing is shown before two periods after
     a settling one; then the panel's emulated and desired admittances, coherences and models
     are famsim frf's on the same record, line for line."""
-    c, where = excited_case(case(ctrl="pi_ff"), FrfOptions(band=(1.0, 40.0), duration=4.0), "t.yaml", "cases[0]")
+    c, where = excited_case(case(ctrl="pi_ff"), SHORT_FRF, "t.yaml", "cases[0]")
     src = LiveSource(c)
     src.step(2500)
     b = src.bode()
@@ -245,7 +249,8 @@ def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run():
     assert src.finished
     b = src.bode()
     r = run_case(c, where)
-    assert b.ready and b.span == (2000, 4000) and b.averages == 2 == r.summary["excitation"]["periods_averaged"]
+    assert b.ready and b.span == (2000, 4000)
+    assert b.averages == 2 == r.summary["excitation"]["periods_averaged"]
     np.testing.assert_allclose(b.f, r.emulated.f)
     for shown, ref in ((b.emulated, r.emulated), (b.desired, r.desired)):
         assert np.array_equal(np.isfinite(shown), ref.adequate) and ref.adequate.sum() >= 35
@@ -279,7 +284,7 @@ def test_bode_panel_says_what_it_needs_and_starts_over_when_the_input_changes():
 
 
 def test_the_bode_panel_shows_the_estimate_on_the_page():
-    c, _ = excited_case(case(ctrl="pi_ff"), FrfOptions(band=(1.0, 40.0), duration=4.0), "t.yaml", "cases[0]")
+    c, _ = excited_case(case(ctrl="pi_ff"), SHORT_FRF, "t.yaml", "cases[0]")
     v = LiveView(Scene("bode", (c,)), port=0)  # the loop not started: this test steps it
     try:
         v._slow()

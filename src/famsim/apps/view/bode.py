@@ -161,7 +161,8 @@ def estimate(record: AdmittanceRecord, case: CaseConfig) -> BodeData:
                     (start, start + averages * period))
 
 
-def _models(record: AdmittanceRecord, case: CaseConfig, f: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+def _models(record: AdmittanceRecord, case: CaseConfig,
+            f: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """The analytic desired admittance and the linear loop model's emulated one at ``f`` (None
     without an operating point), kept on the record while the case and lines stay the same."""
     last = record.models

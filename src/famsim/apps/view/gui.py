@@ -148,7 +148,8 @@ _BODE = (("emulated", "#d62728", True), ("desired (twin)", "#222222", True),
 def _bode_plot(gui, title: str, labels: tuple[tuple[str, str, bool], ...]) -> viser.GuiUplotHandle:
     """A plot over log frequency: estimates as dots (NaN: not good enough), models as lines."""
     series = (uplot.Series(label="f (Hz)"),) + tuple(
-        uplot.Series(label=lab, stroke=col, width=0.0, points=uplot.Series_Points(show=True, size=5, fill=col))
+        uplot.Series(label=lab, stroke=col, width=0.0,
+                     points=uplot.Series_Points(show=True, size=5, fill=col))
         if dots else uplot.Series(label=lab, stroke=col, width=1.5)
         for lab, col, dots in labels)
     empty = tuple(np.ones(1) for _ in range(len(labels) + 1))

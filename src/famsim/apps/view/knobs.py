@@ -67,7 +67,8 @@ SLIDERS: dict[str, tuple[Knob, ...]] = {
                  Knob("load", "k", "k (N/m)", 0.0, 1000.0, 5.0),
                  Knob("load", "zeta", "zeta", 0.0, 30.0, 0.1)),
     FOLDERS[1]: (Knob("pressure", "value", "P (kPa)", 0.0, 600.0, 1.0, 1e3, live=True),
-                 Knob("pressure", "amplitude", "sine / excitation amplitude (kPa)", 0.0, 200.0, 1.0, 1e3, live=True),
+                 Knob("pressure", "amplitude", "sine / excitation amplitude (kPa)", 0.0, 200.0, 1.0, 1e3,
+                      live=True),
                  Knob("pressure", "frequency_hz", "sine frequency (Hz)", 0.1, 10.0, 0.1, live=True)),
     FOLDERS[2]: (Knob("controller", "kp", "Kp (V/m)", 0.0, 50000.0, 100.0, live=True),
                  Knob("controller", "ki", "Ki (V/(m s))", 0.0, 200000.0, 500.0, live=True)),
@@ -76,7 +77,8 @@ SLIDERS: dict[str, tuple[Knob, ...]] = {
                       off_at_zero=True)),
 }
 CHOICES: dict[str, tuple[Choice, ...]] = {
-    FOLDERS[1]: (Choice("pressure", "type", "input", ("step", "ramp", "sine", "profile", "chirp", "multisine", "steps")),),
+    FOLDERS[1]: (Choice("pressure", "type", "input",
+                        ("step", "ramp", "sine", "profile", "chirp", "multisine", "steps")),),
     FOLDERS[2]: (Choice("controller", "type", "type", ("pi", "pi_ff")),),
 }
 

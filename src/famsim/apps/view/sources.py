@@ -172,7 +172,8 @@ class LiveSource:
         return self.sim.finished
 
     def step(self, n: int) -> int:
-        sim, rows, metrics, record, pressure = self.sim, self.rows, self.metrics, self.record, self.sim.pressure
+        sim, rows, metrics, record = self.sim, self.rows, self.metrics, self.record
+        pressure = sim.pressure
         for k in range(n):
             if sim.finished:
                 return k
