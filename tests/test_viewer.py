@@ -289,15 +289,17 @@ def test_the_bode_panel_shows_the_estimate_on_the_page():
     try:
         v._slow()
         assert v.gui.bode.status.content.startswith("Bode: not enough data yet")
+        assert not v.gui.bode.magnitude.visible  # nothing drawn but the line saying why
         v.source.step(10_000)
         v._slow()
         b = v.source.bode()
         assert v.gui.bode.status.content == b.status and "averaged" in b.status
-        f, emu_db, des_db, analytic_db, model_db = v.gui.bode.magnitude.data
+        assert v.gui.bode.magnitude.visible and v.gui.bode.coherence.visible
+        f, analytic_db, model_db, des_db, emu_db = v.gui.bode.magnitude.data
         np.testing.assert_allclose(f, b.f)
         np.testing.assert_allclose(emu_db, 20 * np.log10(np.abs(b.emulated)))
         np.testing.assert_allclose(analytic_db, 20 * np.log10(np.abs(b.analytic)))
-        _, coh_emu, _, needed = v.gui.bode.coherence.data
+        _, needed, _, coh_emu = v.gui.bode.coherence.data
         np.testing.assert_allclose(coh_emu, b.coherence_emu)
         assert np.all(needed == est.min_coherence(2))
     finally:

@@ -141,47 +141,50 @@ class Plots:
             self.efficiency.data = (rows[:, 0], rows[:, 2])
 
 
-_BODE = (("emulated", "#d62728", True), ("desired (twin)", "#222222", True),
-         ("1/(ms²+cs+k)", "#7f7f7f", False), ("linear loop model", "#1f77b4", False))
+# Drawn in this order: the models as lines under the estimates' dots (NaN: not good enough).
+_BODE = (("1/(ms²+cs+k)", "#bbbbbb", 4.0), ("linear loop model", "#1f77b4", 1.5),
+         ("desired (twin)", "#222222", 0.0), ("emulated", "#d62728", 0.0))
+_COHERENCE = (("needed", "#2ca02c", 1.5), ("desired (twin)", "#222222", 0.0), ("emulated", "#d62728", 0.0))
 
 
-def _bode_plot(gui, title: str, labels: tuple[tuple[str, str, bool], ...]) -> viser.GuiUplotHandle:
-    """A plot over log frequency: estimates as dots (NaN: not good enough), models as lines."""
+def _bode_plot(gui, title: str, labels: tuple[tuple[str, str, float], ...]) -> viser.GuiUplotHandle:
+    """A plot over log frequency: a line of the given width, or dots where it is 0."""
     series = (uplot.Series(label="f (Hz)"),) + tuple(
+        uplot.Series(label=lab, stroke=col, width=width) if width else
         uplot.Series(label=lab, stroke=col, width=0.0,
                      points=uplot.Series_Points(show=True, size=5, fill=col))
-        if dots else uplot.Series(label=lab, stroke=col, width=1.5)
-        for lab, col, dots in labels)
+        for lab, col, width in labels)
     empty = tuple(np.ones(1) for _ in range(len(labels) + 1))
     return gui.add_uplot(data=empty, series=series, title=title,
                          scales={"x": uplot.Scale(time=False, distr=3, log=10), "y": uplot.Scale(auto=True)},
-                         legend=uplot.Legend(show=True), aspect=2.0)
+                         legend=uplot.Legend(show=True), aspect=2.0, visible=False)
 
 
 class BodePanel:
     """The admittance the FAM feels, estimated from the run so far (:mod:`famsim.apps.view.bode`):
     magnitude and phase of the emulated and desired estimates beside the analytic and linear
-    models, and the coherence of each against the threshold it needs."""
+    models, and the coherence of each against the threshold it needs. Until there is an
+    estimate, only the line saying why."""
 
     def __init__(self, gui) -> None:
         with gui.add_folder("Bode (run so far)", expand_by_default=False):
             self.status = gui.add_markdown("Bode: not enough data yet")  # wraps, where a text field cuts
             self.magnitude = _bode_plot(gui, "|X/F| (dB re 1 m/N)", _BODE)
             self.phase = _bode_plot(gui, "phase of X/F (deg)", _BODE)
-            self.coherence = _bode_plot(gui, "coherence", (("emulated", "#d62728", True),
-                                                           ("desired (twin)", "#222222", True),
-                                                           ("needed", "#2ca02c", False)))
+            self.coherence = _bode_plot(gui, "coherence", _COHERENCE)
 
     def update(self, data: BodeData) -> None:
         self.status.content = data.status
+        for plot in (self.magnitude, self.phase, self.coherence):
+            plot.visible = data.ready
         if not data.ready:
             return
         f = data.f
         model = data.model if data.model is not None else np.full(len(f), np.nan, complex)
-        curves = [bode_curves(h) for h in (data.emulated, data.desired, data.analytic, model)]
+        curves = [bode_curves(h) for h in (data.analytic, model, data.desired, data.emulated)]
         self.magnitude.data = (f, *(c[0] for c in curves))
         self.phase.data = (f, *(c[1] for c in curves))
-        self.coherence.data = (f, data.coherence_emu, data.coherence_des, np.full(len(f), data.min_coherence))
+        self.coherence.data = (f, np.full(len(f), data.min_coherence), data.coherence_des, data.coherence_emu)
 
 
 class Gui:
