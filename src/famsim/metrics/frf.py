@@ -24,9 +24,11 @@ TOL_DEG = 10.0  # and |arg(Y_emu / Y_des)| within this
 MAX_RANDOM_ERROR = 0.03  # a line is used when its estimate scatters by less (~0.25 dB, 1.7 degrees)
 
 
-def felt_force(case: CaseConfig, pressure: np.ndarray, x: np.ndarray) -> np.ndarray:
+def felt_force(case: CaseConfig, pressure: np.ndarray, x: np.ndarray,
+               prm: np.ndarray | None = None) -> np.ndarray:
     """The FAM force at each tick as the dynamics feel it (N), from the record through the
-    FAM model (famsim.physics.fam) at contraction x.
+    FAM model (famsim.physics.fam) at contraction x; ``prm``: the case's ``fam_vector``, if the
+    caller keeps it (it costs more than a few thousand ticks' forces).
 
     The pressure is held per tick and steps at each tick time t_k. The semi-implicit Euler step
     applies a force change half a physics step h early (x_(n+1) gains the full h^2 F_n / m), so
@@ -34,7 +36,7 @@ def felt_force(case: CaseConfig, pressure: np.ndarray, x: np.ndarray) -> np.ndar
     ``w F(P_k, x_k) + (1 - w) F(P_(k-1), x_k)``, w = (1 + h/T) / 2; taking F(P_k) alone would
     lead by (T - h)/2, about 1.4 degrees at 10 Hz.
     """
-    prm, l0 = fam_vector(case), case.fam.L0
+    prm, l0 = fam_vector(case) if prm is None else prm, case.fam.L0
     w = 0.5 * (1.0 + case.sim.timestep * case.controller.rate_hz)
     previous = np.concatenate([pressure[:1], pressure[:-1]])
     now = np.array([fam.fam_force(p, xi / l0, prm) for p, xi in zip(pressure, x, strict=True)])
@@ -72,8 +74,13 @@ def admittance(p: np.ndarray, force: np.ndarray, x: np.ndarray, fs: float, perio
     with np.errstate(divide="ignore", invalid="ignore"):  # an unexcited line: no estimate there
         f, s_pf = signal.csd(p, force, **opts)
         _, s_px = signal.csd(p, x, **opts)
-        _, c_pf = signal.coherence(p, force, **opts)
-        _, c_px = signal.coherence(p, x, **opts)
+        # the coherences as scipy.signal.coherence computes them, from the spectra at hand (it
+        # would recompute the cross-spectra, and P's twice: the live view estimates every 2 s)
+        _, s_pp = signal.welch(p, **opts)
+        _, s_ff = signal.welch(force, **opts)
+        _, s_xx = signal.welch(x, **opts)
+        c_pf = np.abs(s_pf) ** 2 / s_pp / s_ff
+        c_px = np.abs(s_px) ** 2 / s_pp / s_xx
         h = s_px / s_pf
     lines = (f >= band[0] * (1 - 1e-9)) & (f <= band[1] * (1 + 1e-9))
     coherence = np.nan_to_num(np.minimum(c_pf, c_px), nan=0.0)

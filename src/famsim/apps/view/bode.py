@@ -10,8 +10,9 @@ force recomputed from the record (:func:`famsim.metrics.frf.felt_force`), beside
 Only lines whose coherence makes the estimate good to MAX_RANDOM_ERROR are shown: until there
 are two periods to average, or where the input does not excite, the panel says so instead.
 
-The felt force is recomputed only for the rows added since the last estimate, so an estimate
-costs the same however long the run has gone.
+The felt force is computed for each row once, a few hundred rows at a time as the run steps
+(:data:`FELT_CHUNK`), so an estimate costs the same however long the run has gone and none of
+its work piles up in one frame.
 """
 
 from __future__ import annotations
@@ -25,10 +26,12 @@ from famsim.config.scene import CaseConfig
 from famsim.metrics import frf as est
 from famsim.metrics.loop import desired_admittance, emulated_admittance, operating_point
 from famsim.model.build import is_limb
+from famsim.model.parameters import fam_vector
 
 RECORD_S = 24.0  # the record's longest span: 6 to 12 periods of the default 0.5 Hz excitation
 SINE_SEGMENT_S = 2.0
-MIN_AVERAGES = 2  # periods averaged before anything is shown (coherence needs more than one)
+MIN_AVERAGES = 2
+FELT_CHUNK = 200  # rows whose felt forces a live source computes at once while stepping  # periods averaged before anything is shown (coherence needs more than one)
 _P, _X_DES, _X_ACT, _F_DES, _F_ACT = range(5)
 
 
@@ -45,6 +48,12 @@ class AdmittanceRecord:
     def clear(self, tick: int = 0) -> None:
         self.n, self.first, self.since, self._felt = 0, tick, tick, 0
         self.models: tuple | None = None  # (case, f, analytic, linear model) of the last estimate
+        self._fam: tuple | None = None  # (case, its fam_vector)
+
+    @property
+    def unfelt(self) -> int:
+        """Rows whose felt forces are still to compute."""
+        return self.n - self._felt
 
     def __len__(self) -> int:
         return self.n
@@ -61,11 +70,13 @@ class AdmittanceRecord:
         """The rows held, their felt forces computed up to date (only the new rows' are)."""
         j, n = self._felt, self.n
         if j < n:
-            d = self.data
+            if self._fam is None or self._fam[0] != case:
+                self._fam = (case, fam_vector(case))
+            prm, d = self._fam[1], self.data
             before = max(j - 1, 0)  # the force at row j blends in the pressure of row j - 1
             p = d[before:n, _P]
-            d[j:n, _F_DES] = est.felt_force(case, p, d[before:n, _X_DES])[j - before:]
-            d[j:n, _F_ACT] = est.felt_force(case, p, d[before:n, _X_ACT])[j - before:]
+            d[j:n, _F_DES] = est.felt_force(case, p, d[before:n, _X_DES], prm)[j - before:]
+            d[j:n, _F_ACT] = est.felt_force(case, p, d[before:n, _X_ACT], prm)[j - before:]
             self._felt = n
         return self.data[:n]
 

@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from famsim.apps.view.bode import RECORD_S, AdmittanceRecord, BodeData, estimate
+from famsim.apps.view.bode import FELT_CHUNK, RECORD_S, AdmittanceRecord, BodeData, estimate
 from famsim.apps.view.buffers import DecimatingBuffer, RingBuffer
 from famsim.config.scene import CaseConfig
 from famsim.metrics.linear import linearized
@@ -182,6 +182,8 @@ class LiveSource:
             rows.append(row)
             metrics.add(row)
             record.append(p, row[_X_DES], row[_X_ACT])
+            if record.unfelt >= FELT_CHUNK:  # a little at a time, not all at the next estimate
+                record.rows(sim.case)
         return n
 
     def _row(self) -> np.ndarray:
