@@ -25,7 +25,7 @@ from typing import Any, Literal
 from famsim.bridge import DEFAULT_URL, parse_url
 from famsim.config.expect import Bound, parse_expect
 from famsim.config.paths import data_root, is_file
-from famsim.config.profile import load_profile
+from famsim.config.profile import load_command, load_profile
 from famsim.config.values import parse_values
 from famsim.config.yamlfile import load_yaml, read_scene_text
 from famsim.errors import SceneError, brief
@@ -314,18 +314,23 @@ class SensorConfig:
 class ControllerConfig:
     """Position loop that makes the piston follow the emulated load (docs/model.md §5-6).
 
-    ``type`` is ``pi``, ``pi_ff``, ``external`` (a controller in another process, over the
-    ``bridge``) or a plug-in class (``module:Class`` or ``file.py:Class``, the file relative to
-    the scene: :mod:`famsim.sim.control`), built with the keyword arguments ``params``.
-    ``kp``, ``ki`` and ``ff_lead_s`` are the built-ins' gains; ``rate_hz`` is every type's."""
+    ``type`` is ``pi``, ``pi_ff``, ``replay`` (open loop: the recorded valve command of ``file``,
+    CSV rows ``t, u`` in s and V, interpolated and held past its ends), ``external`` (a controller
+    in another process, over the ``bridge``) or a plug-in class (``module:Class`` or
+    ``file.py:Class``, the file relative to the scene: :mod:`famsim.sim.control`), built with the
+    keyword arguments ``params``. ``kp``, ``ki`` and ``ff_lead_s`` are the built-ins' gains;
+    ``rate_hz`` is every type's; ``delay_s`` delays the built-ins' command (pi, pi_ff, replay) by a
+    transport delay, whole ticks and a linear blend between them."""
 
-    type: str = field(default="pi", metadata={"parse": _type_parser("pi", "pi_ff", "external")})
+    type: str = field(default="pi", metadata={"parse": _type_parser("pi", "pi_ff", "replay", "external")})
     kp: float = num(6000.0, 0.0, 1e7, doc="V/m (tuned here)")
     ki: float = num(30000.0, 0.0, 1e9, doc="V/(m s) (tuned here)")
     rate_hz: float = num(1000.0, 10.0, 100000.0, doc="control rate, zero-order hold")
     ff_lead_s: float | None = num(None, 0.0, 0.1,
                                   doc="pi_ff: velocity feed-forward lead, s; null = the valve's "
                                       "own lag 2 zeta_v / omega_v")
+    delay_s: float = num(0.0, 0.0, 1.0, doc="transport delay of the command, s (pi, pi_ff, replay)")
+    file: str | None = None  # replay: the recorded valve command, CSV rows t, u (s, V)
     params: dict[str, Any] = _params_field()  # a plug-in's constructor arguments
 
 
@@ -634,6 +639,21 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
                          "task (task.type none) every MU follows the pressure input: set a task or use all")
     if case.bundle.n_fams > 12:
         raise SceneError(source, f"{key}.bundle.mu_fams", "at most 12 FAMs in a bundle")
+    ctl = case.controller
+    if ctl.type == "replay":
+        if not ctl.file:
+            raise SceneError(source, f"{key}.controller.file", "a replayed controller needs its CSV file "
+                             "of t, u rows (s, V)")
+        try:
+            load_command(ctl.file)
+        except (OSError, ValueError) as exc:
+            raise SceneError(source, f"{key}.controller.file", str(exc)) from None
+    elif ctl.file:
+        raise SceneError(source, f"{key}.controller.file", f"a command file is replay's; controller.type "
+                         f"{brief(ctl.type)} takes none")
+    if ctl.delay_s and ctl.type not in ("pi", "pi_ff", "replay"):
+        raise SceneError(source, f"{key}.controller.delay_s", f"delays the built-in controllers' command "
+                         f"(pi, pi_ff, replay); controller.type {brief(ctl.type)} delays its own")
     if case.pressure.type == "profile":
         if not case.pressure.file:
             raise SceneError(source, f"{key}.pressure.file", "a pressure profile needs its CSV file")
@@ -697,7 +717,7 @@ def _resolve_files(case: CaseConfig, source: str) -> CaseConfig:
     """Relative load, pressure and plug-in files made absolute (:func:`_found`): a sweep's
     worker or a recording finds them from any folder."""
     here = Path(source).parent if source != "<scene>" else Path.cwd()
-    for section in ("load", "pressure"):
+    for section in ("load", "pressure", "controller"):
         name = getattr(case, section).file
         if name and not Path(name).is_absolute() and (path := _found(name, here)):
             case = with_overrides(case, **{section: {"file": path}})

@@ -59,10 +59,10 @@ _MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kin
 def supports(case: CaseConfig) -> bool:
     """Whether the compiled loop runs this case: the built-in mass-spring-damper load (the exact-ZOH
     one of :class:`MassSpringDamper`) and a built-in controller (pi, pi_ff) under the pressure
-    input; limbs, tasks, plug-ins and external controllers are Python objects, so they keep the
-    Python loop."""
+    input, undelayed; limbs, tasks, plug-ins, external and replayed controllers and a command
+    delay are Python objects, so they keep the Python loop."""
     return (case.load.type == "msd" and case.task.type == "none"
-            and case.controller.type in ("pi", "pi_ff"))
+            and case.controller.type in ("pi", "pi_ff") and case.controller.delay_s == 0.0)
 
 
 # ----------------------------------------------------------------------------- C calls

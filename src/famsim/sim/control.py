@@ -5,7 +5,10 @@ with conditional integration (no wind-up). ``pi_ff`` adds velocity feed-forward 
 emulated load, u_ff = v_ff / g_v, with g_v the valve's velocity gain (m/s per V) of the
 reduced-order cylinder at zero load, and v_ff = v_ref + T_lead a_ref led by the spool's own
 lag T_lead = 2 zeta_v / omega_v: the loop delay otherwise acts as negative damping k_F T
-against the stiff FAM (docs/model.md §9).
+against the stiff FAM (docs/model.md §9). ``replay`` holds a recorded valve command, tick by
+tick (open loop, for identification: :mod:`famsim.fit`). Each of them can delay its command by
+``controller.delay_s`` (a transport delay: whole ticks and a linear blend of the two ticks around
+a fraction of one).
 
 Any other controller is a plug-in (``controller.type: module:Class`` or ``file.py:Class``) of
 the :class:`Controller` protocol, or ``external``: the same protocol answered by another process
@@ -17,19 +20,41 @@ from __future__ import annotations
 import copy
 import math
 import traceback
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
 from famsim.bridge import Command, Measurement, as_command
+from famsim.config.profile import load_command
 from famsim.config.scene import CaseConfig, ControllerConfig
 from famsim.errors import FamsimError, PluginError
 from famsim.physics import hydraulics as hy
 from famsim.config import plugins
 from famsim.sim.external import ExternalController
 
-__all__ = ["Command", "Controller", "Measurement", "PositionController", "RigInfo", "make_controller"]
+__all__ = ["Command", "Controller", "Measurement", "PositionController", "ReplayController", "RigInfo",
+           "make_controller"]
+
+
+class CommandDelay:
+    """A transport delay of ``delay_s`` on a command sampled every ``dt``: the command of
+    ``n`` ticks ago blended linearly with the one before it, delay_s = (n + f) dt; the valve was
+    centred (0 V) before the run."""
+
+    def __init__(self, delay_s: float, dt: float) -> None:
+        ticks = delay_s / dt
+        self.whole = math.floor(ticks + 1e-9)
+        self.frac = max(0.0, ticks - self.whole)
+        self.reset()
+
+    def reset(self) -> None:
+        self.past = deque([0.0] * (self.whole + 2), maxlen=self.whole + 2)
+
+    def __call__(self, u: float) -> float:
+        self.past.append(u)
+        return (1.0 - self.frac) * self.past[-1 - self.whole] + self.frac * self.past[-2 - self.whole]
 
 
 class PositionController:
@@ -41,18 +66,31 @@ class PositionController:
         self.lead = lag if cfg.ff_lead_s is None else cfg.ff_lead_s
         self.gain_up = hy.valve_velocity(1.0, 0.0, cyl)  # m/s per V, extending
         self.gain_down = -hy.valve_velocity(-1.0, 0.0, cyl)  # retracting
+        self.delay = CommandDelay(cfg.delay_s, dt) if cfg.delay_s > 0.0 else None
         self.reset()
 
     def reset(self) -> None:
         self.integral = 0.0
+        if self.delay is not None:
+            self.delay.reset()
 
-    def state(self) -> float:
-        return self.integral
+    def state(self) -> float | tuple:
+        if self.delay is None:
+            return self.integral
+        return self.integral, tuple(self.delay.past)
 
-    def set_state(self, state: float) -> None:
-        self.integral = state
+    def set_state(self, state: float | tuple) -> None:
+        if self.delay is None:
+            self.integral = state
+        else:
+            self.integral, past = state
+            self.delay.past = deque(past, maxlen=self.delay.past.maxlen)
 
     def command(self, x_ref: float, v_ref: float, a_ref: float, x_meas: float) -> float:
+        u = self._pi(x_ref, v_ref, a_ref, x_meas)
+        return u if self.delay is None else self.delay(u)
+
+    def _pi(self, x_ref: float, v_ref: float, a_ref: float, x_meas: float) -> float:
         e = x_ref - x_meas
         u = self.kp * e + self.ki * self.integral
         if self.feedforward:
@@ -65,6 +103,34 @@ class PositionController:
         if (u > 0.0) != (e > 0.0):  # saturated: integrate only what unwinds it
             self.integral += e * self.dt
         return u_max if u > 0.0 else -u_max
+
+
+class ReplayController(PositionController):
+    """Open loop: the recorded valve command of ``controller.file`` at each tick's time
+    (interpolated, held past its ends, saturated at +-u_max), whatever the piston does. Its
+    state is the tick it is at (``integral`` stays 0)."""
+
+    def __init__(self, cfg: ControllerConfig, cyl: np.ndarray, dt: float, n_ticks: int) -> None:
+        t, u = load_command(cfg.file)
+        u_max = float(cyl[hy.U_MAX])
+        self.series = np.clip(np.interp(dt * np.arange(n_ticks + 1), t, u), -u_max, u_max).tolist()
+        super().__init__(cfg, cyl, dt)
+
+    def reset(self) -> None:
+        super().reset()
+        self.k = 0
+
+    def state(self) -> tuple:
+        return self.k, super().state()
+
+    def set_state(self, state: tuple) -> None:
+        self.k, inner = state
+        super().set_state(inner)
+
+    def _pi(self, x_ref: float, v_ref: float, a_ref: float, x_meas: float) -> float:
+        u = self.series[min(self.k, len(self.series) - 1)]
+        self.k += 1
+        return u
 
 
 @dataclass(frozen=True)
@@ -177,6 +243,8 @@ def make_controller(case: CaseConfig, cyl: np.ndarray, dt: float, source: str = 
     cfg = case.controller
     if cfg.type in ("pi", "pi_ff"):
         return PositionController(cfg, cyl, dt)
+    if cfg.type == "replay":
+        return ReplayController(cfg, cyl, dt, case.n_ticks)
     rig = rig_info(case, cyl, dt)
     owns_pressure = case.task.type == "none"  # with a task, its recruitment sets the MU pressures
     if cfg.type == "external":
