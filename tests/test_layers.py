@@ -12,7 +12,8 @@ PACKAGE = Path(famsim.__file__).parent
 # Lowest first; a module may import famsim modules of its own layer or of layers before it.
 # bridge (the controller interface and its packets) sits just above errors: external controller
 # processes import it with the standard library alone; config reads its URLs, sim speaks it.
-LAYERS = ("errors", "bridge", "config", "physics", "records", "model", "sim", "metrics", "apps")
+LAYERS = ("errors", "bridge", "config", "physics", "records", "measurements", "model", "sim", "metrics", "fit",
+          "apps")
 TOP = ("famsim", "famsim.__main__", "famsim.__init__")
 # The one kind of deferred import allowed: the CLI loading a heavy leaf application only for the
 # command that needs it (no cycle is involved; nothing imports these back).

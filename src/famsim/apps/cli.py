@@ -6,6 +6,9 @@
 ``famsim characterize SCENE [--case NAME] [--out DIR]``
 ``famsim frf SCENE [--case NAME] [--controller pi|pi_ff] [--set KEY=VALUE] [--band F1:F2]
 [--excitation chirp|multisine|steps] [--amplitude PA] [--out DIR]``
+``famsim compare SCENE --data SPEC|CSV [--data ...] [--case NAME] [--closed] [--out DIR]``
+``famsim fit SCENE --data SPEC|CSV [--data ...] --fit KEY[=LO:HI][,KEY...] [--holdout SPEC|CSV]
+[--case NAME] [--workers N] [--max-iter N] [--out DIR]``
 
 run and view also take the external controller's ``--bridge udp://HOST:PORT``, ``--realtime``,
 ``--bridge-timeout S``, ``--max-misses N`` and ``--bridge-wait S`` (the scene's ``bridge:``).
@@ -31,6 +34,8 @@ from famsim import __version__
 from famsim.apps import gate
 from famsim.apps.budget import check_run, check_sweep, check_sweep_size
 from famsim.apps.characterize import characterize_scene
+from famsim.apps.compare import compare_mark, rows as compare_rows, run_compare
+from famsim.apps.fit import fit_mark, load_recordings, print_result, run_fit
 from famsim.apps.outputs import INTERRUPTS, Mark, check_out, default_out
 from famsim.apps.runner import run_mark, run_scene
 from famsim.apps.ranking import Rank, best_lines
@@ -41,6 +46,8 @@ from famsim.config.scene import (EXCITATIONS, BridgeConfig, CaseConfig, Scene, b
                                   with_overrides)
 from famsim.config.values import parse_sets
 from famsim.errors import DivergenceError, FamsimError, OutputError, SceneError
+from famsim.fit.keys import parse_keys
+from famsim.fit.solve import FitFailed
 from famsim.model.checks import check_scene
 from famsim.records import load_recording
 from famsim.sim.simulation import check_plugins
@@ -294,6 +301,50 @@ def cmd_frf(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    scene = _load(args.scene)
+    recordings = load_recordings(scene, args.data, args.case)
+    out = Path(args.out) if args.out else default_out(f"{scene.name}_compare", args.case)
+    check_out(out, compare_mark(scene))
+    t0 = time.perf_counter()
+    results = run_compare(scene, recordings, out, closed=args.closed)
+    print("\n".join(compare_rows(results)))
+    print(f"wrote {out}/compare.json and {len(results)} figure{'s' * (len(results) != 1)} "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    scene = _load(args.scene)
+    recordings = load_recordings(scene, args.data, args.case)
+    holdout = load_recordings(scene, args.holdout or [], args.case)
+    keys = parse_keys(args.fit, recordings[0][0])
+    out = Path(args.out) if args.out else default_out(f"{scene.name}_fit", args.case)
+    check_out(out, fit_mark(scene))  # before any work
+    n = sum(len(m.t) for _, m in recordings)
+    print(f"famsim: fit {len(keys)} key{'s' * (len(keys) != 1)} of {scene.name} to {len(recordings)} "
+          f"recording{'s' * (len(recordings) != 1)} ({n} samples) -> {out}/", flush=True)
+    try:
+        o = run_fit(scene, recordings, keys, out, holdout, workers=args.workers, max_iter=args.max_iter,
+                    progress=lambda line: print(line, flush=True))
+    except FitFailed as exc:
+        print(f"famsim: error: {exc}", file=sys.stderr)
+        return 1
+    print_result(o)
+    r = o.result
+    print(f"wrote {out}/fitted.yaml, fit.json, report.md and {len(recordings) + len(holdout)} figure"
+          f"{'s' * (len(recordings) + len(holdout) != 1)} ({r.iterations} iterations, {r.evaluations} rollouts, "
+          f"{r.wall_s:.1f} s)")
+    if r.unidentified:
+        print(f"famsim: {len(r.unidentified)} key{'s' * (len(r.unidentified) != 1)} not identified by these data: "
+              + ", ".join(r.unidentified))
+    if not r.converged:
+        print(f"famsim: error: the fit did not converge ({r.status}); its report says where it stopped",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def _controller_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=("pi", "pi_ff", "external"),
                    help="override every case's controller (external: another process, over --bridge)")
@@ -372,6 +423,28 @@ def main(argv: list[str] | None = None) -> int:
     frf.add_argument("--amplitude", type=float, metavar="PA", help="peak about pressure.value (default 20000)")
     frf.add_argument("--out", help="output folder (default: runs/<scene name>_frf/)")
     frf.set_defaults(func=cmd_frf)
+    cmp = sub.add_parser("compare", help="replay recordings of the rig through a scene; overlay and score them")
+    cmp.add_argument("scene", help="scene YAML")
+    cmp.add_argument("--data", action="append", required=True, metavar="SPEC|CSV",
+                     help="a data spec (YAML beside the CSV) or a famsim run CSV (repeatable)")
+    cmp.add_argument("--case", help="the case of recordings whose spec names none (default: the first)")
+    cmp.add_argument("--closed", action="store_true",
+                     help="run the scene's own controller, not the recorded valve command")
+    cmp.add_argument("--out", help="output folder (default: runs/<scene name>_compare/)")
+    cmp.set_defaults(func=cmd_compare)
+    fit = sub.add_parser("fit", help="identify scene keys from recordings; write a fitted scene and a report")
+    fit.add_argument("scene", help="scene YAML (the start and the model)")
+    fit.add_argument("--data", action="append", required=True, metavar="SPEC|CSV",
+                     help="a data spec (YAML beside the CSV) or a famsim run CSV (repeatable)")
+    fit.add_argument("--fit", action="append", required=True, metavar="KEY[=LO:HI][,KEY...]",
+                     help="dotted scene keys to identify, e.g. valve.c_v,friction.coulomb=50:400")
+    fit.add_argument("--holdout", action="append", metavar="SPEC|CSV",
+                     help="a recording predicted, not fitted (repeatable)")
+    fit.add_argument("--case", help="the case of recordings whose spec names none (default: the first)")
+    fit.add_argument("--workers", type=int, help="processes for the rollouts (default: all cores)")
+    fit.add_argument("--max-iter", type=int, default=50, help="solver iterations at most (default 50)")
+    fit.add_argument("--out", help="output folder (default: runs/<scene name>_fit/)")
+    fit.set_defaults(func=cmd_fit)
     args = parser.parse_args(argv)
     # SIGTERM and SIGHUP end a command like Ctrl-C (Python's own SIGINT handler); one ignored
     # when famsim starts (nohup) stays ignored.

@@ -1,0 +1,1 @@
+"""Identification of scene keys from recordings: keys, rollouts and residuals, the solver."""
