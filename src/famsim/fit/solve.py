@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import mujoco.minimize as mjmin
 import numpy as np
 
+MU_FACTOR = 10**0.5  # the regularizer's step when a trial fails (minimize's own 10**0.1 takes 10x the rollouts)
+FTOL = 1e-6  # converged: an accepted step gained less than this fraction of the cost
 REL_STEP = 1e-4  # finite-difference step in z (relative to the start): above the rollouts' rounding
 RANK_TOL = 1e-9
 WIDE = 0.1  # a 95 % half-interval beyond 10 % of the estimate
@@ -102,37 +104,48 @@ def least_squares(evaluate: Evaluate, names: list[str], start: np.ndarray, lo: n
     def batch(z: np.ndarray) -> np.ndarray:
         cols = [z[:, j] * scale for j in range(z.shape[1])]
         count[0] += len(cols)
-        return np.stack([_finite(r) for r in evaluate(cols)], axis=1)
+        return np.stack([np.asarray(r, float) for r in evaluate(cols)], axis=1)
 
-    def residual(z: np.ndarray) -> np.ndarray:
-        return batch(z.reshape(len(scale), -1))
-
-    def jacobian(z: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return _jacobian(batch, z.reshape(-1), r.reshape(-1), zlo, zhi)
-
-    r0 = residual(np.ones((len(scale), 1)))[:, 0]
+    r0 = batch(np.ones((len(scale), 1)))[:, 0]
     cost0 = float(r0 @ r0)
     if not math.isfinite(cost0):
         raise FitFailed("the start's rollout did not finish (diverged): start nearer the data")
+    # The solver sees the residual scaled to a unit cost at the start, so that its regularizer
+    # (absolute, 1e-6 .. 1e8) spans the problem's curvature whatever the data's size.
+    unit = 1.0 / math.sqrt(max(cost0, 1e-300))
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        return unit * batch(z.reshape(len(scale), -1))
+
+    def jacobian(z: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return unit * _jacobian(batch, z.reshape(-1), r.reshape(-1) / unit, zlo, zhi)
+
     last = [cost0]
 
     def report(trace: list) -> None:
-        if progress is None:
-            return
-        y = float(trace[-1].objective) * 2.0  # minimize's quadratic norm is |r|^2 / 2
-        z = np.asarray(trace[-1].candidate).reshape(-1)
-        change = 100.0 * (y - last[0]) / last[0] if last[0] else 0.0
+        log = trace[-1]
+        y = float(log.objective) * 2.0 / unit**2  # minimize's quadratic norm is |r|^2 / 2
+        z = np.asarray(log.candidate).reshape(-1)
+        if progress is not None:
+            change = 100.0 * (y - last[0]) / last[0] if last[0] else 0.0
+            shown = ", ".join(f"{n} {v:.5g}" for n, v in zip(names, z * scale, strict=True))
+            progress(f"iter {len(trace) - 1:3d}  cost {y:.6g} ({change:+.2f} %)  "
+                     f"{time.perf_counter() - t0:6.1f} s  {shown}")
         last[0] = y
-        shown = ", ".join(f"{n} {v:.5g}" for n, v in zip(names, z * scale, strict=True))
-        progress(f"iter {len(trace) - 1:3d}  cost {y:.6g} ({change:+.2f} %)  {time.perf_counter() - t0:6.1f} s  {shown}")
+        if len(trace) > 1 and 0.0 <= float(log.reduction) <= FTOL * float(log.objective):
+            raise _Stop(z, len(trace))
 
     out = io.StringIO()
-    z, trace = mjmin.least_squares(np.ones(len(scale)), residual, bounds=[zlo, zhi], jacobian=jacobian,
-                                   max_iter=max_iter, xtol=xtol, verbose=mjmin.Verbosity.FINAL, output=out,
-                                   iter_callback=report)
+    try:
+        z, trace = mjmin.least_squares(np.ones(len(scale)), residual, bounds=[zlo, zhi], jacobian=jacobian,
+                                       max_iter=max_iter, xtol=xtol, mu_factor=MU_FACTOR,
+                                       verbose=mjmin.Verbosity.FINAL, output=out,
+                                       iter_callback=report)
+        status, iterations = _status(out.getvalue()), len(trace)
+    except _Stop as stop:  # the solver's own stop would first sweep its regularizer up to 1e8
+        z, status, iterations = stop.z, "cost change < 1e-6.", stop.iterations
     z = np.asarray(z).reshape(-1)
-    status = _status(out.getvalue())
-    r = residual(z.reshape(-1, 1))[:, 0]
+    r = batch(z.reshape(-1, 1))[:, 0]
     J = _jacobian(batch, z, r, zlo, zhi)
     cost = float(r @ r)
     m, n = len(r), len(z)
@@ -148,10 +161,11 @@ def least_squares(evaluate: Evaluate, names: list[str], start: np.ndarray, lo: n
     # Converged: the solver stopped on a small step or gradient (or could not reduce further)
     # and a Gauss-Newton step from here would gain less than 0.1 % of the cost.
     gain = _gauss_newton_gain(J, r)
-    converged = status in ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.") \
+    converged = status in ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.",
+                           "cost change < 1e-6.") \
         and gain <= 1e-3 * max(cost, 1e-300)
     res = FitResult(list(names), start, value, np.asarray(lo, float), np.asarray(hi, float), sigma, corr, s,
-                    cost0, cost, m, len(trace), count[0], status.rstrip("."), converged,
+                    cost0, cost, m, iterations, count[0], status.rstrip("."), converged,
                     time.perf_counter() - t0)
     res.unidentified = _unidentified(res)
     return res
@@ -161,8 +175,10 @@ class FitFailed(RuntimeError):
     """A fit that could not start or run (the apps say it as one line, exit 1)."""
 
 
-def _finite(r: np.ndarray) -> np.ndarray:
-    return np.asarray(r, float)
+class _Stop(Exception):
+    def __init__(self, z: np.ndarray, iterations: int) -> None:
+        super().__init__()
+        self.z, self.iterations = z, iterations
 
 
 def _jacobian(batch: Callable[[np.ndarray], np.ndarray], z: np.ndarray, r: np.ndarray,

@@ -1,0 +1,146 @@
+"""famsim fit and compare: replay, recovery of known parameters, what the data cannot identify."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from famsim.apps.cli import main
+from famsim.config.paths import scene_path
+from famsim.config.scene import load_scene, with_overrides
+from famsim.fit import replay as rp, solve
+from famsim.fit.keys import parse_keys
+from famsim.measurements import Measured
+from famsim.records import write_csv
+from famsim.sim import compiled
+from famsim.sim.control import CommandDelay
+from famsim.sim.simulation import Simulation
+
+SCENE = scene_path("rig_id.yaml")
+NOISE = {"x_act": 5e-6, "P_A": 3e3, "P_B": 3e3}  # LVDT, chamber transducers; the load cell's is the scene's
+OUTPUTS = ("x_act", "F_cell", "P_A", "P_B")
+
+
+def _base(duration: float = 1.5):
+    return with_overrides(load_scene(SCENE).cases[0], sim={"duration": duration})
+
+
+def _recording(case, pressure: dict, seed: int) -> Measured:
+    """A run of ``case`` as the rig records it: with the load cell's noise in the loop, and the
+    LVDT's and the transducers' on what is written down."""
+    rig = with_overrides(case, pressure=pressure, sensors={"load_cell_noise": 0.5, "seed": seed})
+    sim = rp.simulate(rig)
+    rng = np.random.default_rng(seed)
+    sig = {s: sim[s] + rng.normal(0.0, NOISE.get(s, 0.0), len(sim["t"])) for s in OUTPUTS}
+    sig.update(u_cmd=sim["u_cmd"], P_fam=sim["P_fam"])
+    return Measured(f"synthetic seed {seed}", sim["t"], sig, "replay", OUTPUTS)
+
+
+def test_command_delay_is_a_shift_with_a_blend():
+    d = CommandDelay(2.5e-3, 1e-3)
+    out = [d(float(u)) for u in range(1, 8)]
+    # 2.5 ticks: half of u[k-2] and half of u[k-3]; zeros before the run
+    assert out == [0.0, 0.0, 0.5, 1.5, 2.5, 3.5, 4.5]
+
+
+def test_replay_reproduces_a_run_and_delay_keeps_the_python_loop(tmp_path):
+    case = _base(1.0)
+    run = rp.simulate(case)
+    meas = Measured("run", run["t"], {s: run[s] for s in ("u_cmd", "P_fam", "x_act", "F_cell")}, "replay",
+                    ("x_act", "F_cell"))
+    tg = rp.Target.of(case, meas, tmp_path, "r")
+    again = rp.simulate(tg.case)
+    # the open loop of the recorded command gives back the closed loop's piston (the pressure
+    # profile rounds P to 10 digits)
+    assert np.max(np.abs(again["x_act"] - run["x_act"])) < 1e-9 * np.ptp(run["x_act"]) + 1e-12
+    delayed = with_overrides(case, controller={"delay_s": 2e-3})
+    assert not compiled.supports(delayed) and not compiled.supports(tg.case) and compiled.supports(case)
+    rec = Simulation(with_overrides(tg.case, controller={"delay_s": 2e-3})).run()
+    assert np.array_equal(rec["u_cmd"][2:-1], again["u_cmd"][:-3])
+
+
+@pytest.fixture(scope="module")
+def recovery(tmp_path_factory):
+    """A rig whose valve flows 18 % more, whose oil column is 0.4x as stiff, whose seals rub 30 %
+    harder and whose FAM pulls 8 % more per Pa (eq. 15's slope) than the scene says, fitted from
+    the scene's values; a held-out excitation predicted."""
+    base = _base()
+    keys = parse_keys(["valve.c_v,cylinder.bulk_modulus,friction.coulomb,fam.f_fit[0]"], base)
+    start = np.array([k.value(base) for k in keys])
+    factors = np.array([1.18, 0.4, 1.3, 1.08])
+    truth = rp.with_values(base, keys, start * factors)
+    fit_rec = _recording(truth, {"type": "multisine", "seed": 0}, seed=1)
+    held = _recording(truth, {"type": "steps", "f1_hz": 1.0, "f2_hz": 6.0, "amplitude": 50000.0, "seed": 3}, seed=2)
+    folder = tmp_path_factory.mktemp("fit")
+    tg = rp.Target.of(base, fit_rec, folder, "fit")
+    tg_held = rp.Target.of(base, held, folder, "held")
+    with rp.Rollouts([tg], keys, workers=1) as ev:
+        res = solve.least_squares(ev, [k.name for k in keys], start, [k.lo for k in keys], [k.hi for k in keys])
+    return res, start * factors, tg_held, keys
+
+
+def test_synthetic_recovery_within_3_percent_and_covered(recovery):
+    res, truth, _, _ = recovery
+    assert res.converged and not res.unidentified
+    err = res.value / truth - 1.0
+    assert np.all(np.abs(err) < 0.03), dict(zip(res.names, err, strict=True))
+    lo, hi = res.ci95.T
+    assert np.all((lo <= truth) & (truth <= hi)), (lo, res.value, hi, truth)
+    assert 0.7 < res.s < 1.5  # the residuals are down to the sensors' noise
+
+
+def test_held_out_excitation_predicted_within_1_percent(recovery):
+    res, _, tg, keys = recovery
+    (start,), (fitted,) = rp.predictions([tg], keys, res.start), rp.predictions([tg], keys, res.value)
+    before = {s: rp.nrmse(start[s], y) for s, y in tg.measured.items()}
+    after = {s: rp.nrmse(fitted[s], y) for s, y in tg.measured.items()}
+    assert all(v < 0.01 for v in after.values()), after
+    assert all(before[s] > 3 * after[s] for s in after), (before, after)
+
+
+def test_a_key_the_data_cannot_see_is_reported_unidentified(tmp_path):
+    """The chamber relief valve never opens in these runs: its setting cannot be read from them."""
+    base = _base(1.0)
+    rec = _recording(with_overrides(base, valve={"c_v": 6.2e-8}), {"type": "multisine", "seed": 0}, seed=4)
+    keys = parse_keys(["valve.c_v,cylinder.relief_pressure"], base)
+    with rp.Rollouts([rp.Target.of(base, rec, tmp_path, "r")], keys, workers=1) as ev:
+        res = solve.least_squares(ev, [k.name for k in keys], np.array([k.value(base) for k in keys]),
+                                  [k.lo for k in keys], [k.hi for k in keys])
+    assert "cylinder.relief_pressure" in res.unidentified and "valve.c_v" not in res.unidentified
+    assert not math.isfinite(res.sigma[1]) or 1.96 * res.sigma[1] > 0.1 * res.value[1]
+    assert res.value[0] == pytest.approx(6.2e-8, rel=0.01)
+
+
+def test_cli_fit_writes_a_runnable_scene_and_a_failed_fit_exits_1(tmp_path, capsys):
+    case = with_overrides(_base(1.0), valve={"c_v": 6.0e-8})
+    write_csv(Simulation(case).run(), tmp_path / "rig.csv")  # famsim's own CSV: read with no spec
+    out = tmp_path / "fit"
+    rc = main(["fit", str(SCENE), "--data", str(tmp_path / "rig.csv"), "--fit", "valve.c_v",
+               "--out", str(out), "--workers", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "iter   1" in text  # the progress display
+    fitted = load_scene(out / "fitted.yaml")
+    assert fitted.cases[0].valve.c_v == pytest.approx(6.0e-8, rel=1e-4)
+    assert {p.name for p in out.iterdir()} >= {"fitted.yaml", "fit.json", "report.md", "fit_1_rig.png"}
+    out2 = tmp_path / "fit2"
+    rc = main(["fit", str(SCENE), "--data", str(tmp_path / "rig.csv"), "--fit", "valve.c_v,friction.viscous",
+               "--out", str(out2), "--workers", "1", "--max-iter", "1"])
+    captured = capsys.readouterr()
+    assert rc == 1 and "did not converge" in captured.err
+    doc = json.loads((out2 / "fit.json").read_text())
+    assert doc["converged"] is False and "did not converge" in (out2 / "report.md").read_text()
+
+
+def test_cli_compare_scores_a_replay_of_the_scene_itself(tmp_path, capsys):
+    write_csv(Simulation(_base(1.0)).run(), tmp_path / "rig.csv")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(SCENE), "--data", str(tmp_path / "rig.csv"), "--out", str(out)]) == 0
+    doc = json.loads((out / "compare.json").read_text())
+    sigs = doc["1_rig"]["signals"]
+    assert set(sigs) == {"x_act", "F_cell", "P_A", "P_B"} and all(s["nrmse"] < 1e-6 for s in sigs.values())
+    assert abs(sigs["x_act"]["delay_ms"]) < 0.01 and (out / "compare_1_rig.png").is_file()
+    assert "x_act" in capsys.readouterr().out
