@@ -159,7 +159,7 @@ def report(scene: Scene, o: FitOutcome, recordings, holdout) -> str:
     lines += ["", "Correlations:", "", "| | " + " | ".join(f"`{n}`" for n in r.names) + " |",
               "|---" * (len(r.names) + 1) + "|"]
     for i, n in enumerate(r.names):
-        lines.append(f"| `{n}` | " + " | ".join(_fmt(c) if not math.isnan(c) else "-" for c in r.corr[i]) + " |")
+        lines.append(f"| `{n}` | " + " | ".join("-" if math.isnan(c) else f"{c:+.3f}" for c in r.corr[i]) + " |")
     for title, table in (("NRMSE (of the range), fitted recordings", o.nrmse),
                          ("NRMSE (of the range), held-out recordings", o.holdout)):
         if not table:

@@ -90,7 +90,7 @@ rollouts of one call are independent, so an implementation may run them in paral
 
 
 def least_squares(evaluate: Evaluate, names: list[str], start: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                  max_iter: int = 50, xtol: float = 1e-5,
+                  max_iter: int = 50, xtol: float = 1e-5, rel_step: float = REL_STEP,
                   progress: Callable[[str], None] | None = None) -> FitResult:
     """Fit ``names`` from ``start`` within [lo, hi] (see the module); ``progress`` gets a line per
     iteration."""
@@ -118,7 +118,7 @@ def least_squares(evaluate: Evaluate, names: list[str], start: np.ndarray, lo: n
         return unit * batch(z.reshape(len(scale), -1))
 
     def jacobian(z: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return unit * _jacobian(batch, z.reshape(-1), r.reshape(-1) / unit, zlo, zhi)
+        return unit * _jacobian(batch, z.reshape(-1), r.reshape(-1) / unit, zlo, zhi, rel_step)
 
     last = [cost0]
 
@@ -146,7 +146,7 @@ def least_squares(evaluate: Evaluate, names: list[str], start: np.ndarray, lo: n
         z, status, iterations = stop.z, "cost change < 1e-6.", stop.iterations
     z = np.asarray(z).reshape(-1)
     r = batch(z.reshape(-1, 1))[:, 0]
-    J = _jacobian(batch, z, r, zlo, zhi)
+    J = _jacobian(batch, z, r, zlo, zhi, rel_step)
     cost = float(r @ r)
     m, n = len(r), len(z)
     s = math.sqrt(cost / max(m - n, 1))
@@ -182,10 +182,9 @@ class _Stop(Exception):
 
 
 def _jacobian(batch: Callable[[np.ndarray], np.ndarray], z: np.ndarray, r: np.ndarray,
-              zlo: np.ndarray, zhi: np.ndarray) -> np.ndarray:
+              zlo: np.ndarray, zhi: np.ndarray, step: float) -> np.ndarray:
     """Forward differences, stepping inward from a bound: n rollouts in one batch."""
-    n = len(z)
-    h = np.where(z + REL_STEP <= zhi, REL_STEP, -REL_STEP) * np.maximum(1.0, np.abs(z))
+    h = np.where(z + step <= zhi, step, -step) * np.maximum(1.0, np.abs(z))
     pts = z[:, None] + np.diag(h)
     rh = batch(pts)
     J = (rh - r[:, None]) / h[None, :]
