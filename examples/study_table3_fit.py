@@ -10,7 +10,11 @@ slow loop rings, since the FAM (a stiff spring) pulls on a piston that follows x
 late spring is negative damping (docs/model.md §9). famsim fit's solver identifies the
 proportional gain ``controller.kp``, a transport delay ``controller.delay_s`` and the Fig. 7
 FAM's ``fam.bladder_modulus`` (its stiffness at the operating point) from the six omega_d of
-Table 3, each read from the emulated step response by famsim's own step metrics.
+Table 3, each read from the emulated step response by famsim's own step metrics, and from the
+paper's remark on zeta = 25, "difficult to obtain because it was so heavily damped": the
+overshoot of each zeta = 25 response is a residual too (5 % of overshoot weighs as a 5 % error
+of omega_d). Without it the fit finds a second minimum, a loop ten times slower (1.8 rad/s)
+whose responses all overshoot by half, zeta = 25 as much as 15.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from famsim.physics import hydraulics as hy  # noqa: E402
 from outputs import ROOT, publish, readme_flag  # noqa: E402  (examples/outputs.py)
 
 PAPER_TABLE3 = {"m5_z20": 7.12, "m6_z20": 5.85, "m7_z20": 5.44, "m5_z15": 8.36, "m6_z15": 7.95, "m7_z15": 7.54}
-KEYS = "controller.kp=20:2000,controller.delay_s=0.0001:0.2,fam.bladder_modulus=1e5:2e6"
+KEYS = "controller.kp=20:2000,controller.delay_s=0.0001:0.2,fam.bladder_modulus=3e4:2e6"
 SCENE = scene_path("studies/table3_fit.yaml")
 STILL = 1e-5  # m: a response that moves less has no step metrics
 
@@ -55,9 +59,13 @@ def metrics(case_name: str, values: np.ndarray) -> dict:
     return response_metrics(sim["t"], sim["x_act"], STILL)
 
 
-def _wd(args: tuple[str, tuple]) -> float:
-    wd = metrics(args[0], np.array(args[1]))["wd_rad_s"]
-    return math.nan if wd is None else wd
+def _residual(args: tuple[str, tuple]) -> float:
+    """A Table 3 case's relative error of omega_d (NaN: it did not ring), or a zeta = 25 case's
+    overshoot as a fraction."""
+    m = metrics(args[0], np.array(args[1]))
+    if args[0] not in PAPER_TABLE3:
+        return (m["overshoot_pct"] or 0.0) / 100.0
+    return math.nan if m["wd_rad_s"] is None else m["wd_rad_s"] / PAPER_TABLE3[args[0]] - 1.0
 
 
 def main() -> None:
@@ -66,20 +74,18 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     scene = load_scene(SCENE)
     keys = parse_keys([KEYS], scene.cases[0])
-    names = list(PAPER_TABLE3)
-    paper = np.array([PAPER_TABLE3[n] for n in names])
+    names = [c.name for c in scene.cases]
     with cf.ProcessPoolExecutor(os.cpu_count()) as pool:
         def evaluate(points: list[np.ndarray]) -> list[np.ndarray]:
             jobs = [(n, tuple(p)) for p in points for n in names]
-            wd = np.array(list(pool.map(_wd, jobs))).reshape(len(points), len(names))
-            return [w / paper - 1.0 for w in wd]  # relative errors: NaN where a case did not ring
+            return list(np.array(list(pool.map(_residual, jobs))).reshape(len(points), len(names)))
 
         start = np.array([k.value(scene.cases[0]) for k in keys])
         res = solve.least_squares(evaluate, [k.name for k in keys], start, [k.lo for k in keys],
-                                  [k.hi for k in keys], rel_step=0.02, progress=print)
+                                  [k.hi for k in keys], rel_step=0.02, max_iter=20, progress=print)
         rows = list(pool.map(metrics, [c.name for c in scene.cases], [res.value] * len(scene.cases)))
     cases = {c.name: r for c, r in zip(scene.cases, rows, strict=True)}
-    err = np.array([cases[n]["wd_rad_s"] / PAPER_TABLE3[n] - 1.0 for n in names])
+    err = np.array([cases[n]["wd_rad_s"] / PAPER_TABLE3[n] - 1.0 for n in PAPER_TABLE3])
     rms = float(np.sqrt(np.mean(err**2)))
     kp, delay, modulus = res.value
     gain = 0.5 * (hy.valve_velocity(1.0, 0.0, cylinder_vector(scene.cases[0]))

@@ -58,7 +58,7 @@ def _scene(tmp_path, body: str, name: str = "s.yaml") -> Path:
     ("load: {type: 'm:C', params: {1x: 1}}", "load.params.1x", "a parameter name is an identifier (letters, digits, _)"),
     ("load: {type: 'm:C', params: [1]}", "load.params", "expected a mapping of parameter names to values, got [1]"),
     ("controller: {type: pid}", "controller.type",
-     "'pid' is not allowed; use 'pi', 'pi_ff', 'external', module:Class or file.py:Class"),
+     "'pid' is not allowed; use 'pi', 'pi_ff', 'replay', 'external', module:Class or file.py:Class"),
     ("load: {type: 'my load:Cls'}", "load.type", "'my load:Cls' is not allowed; use 'msd', 'mjcf', module:Class or file.py:Class"),
     ("load: {type: 'nowhere.py:Cls'}", "load.type", "nowhere.py: no such file"),
     ("bundle: {recruitment: 'nowhere.py:R'}", "bundle.recruitment", "nowhere.py: no such file"),

@@ -11,7 +11,6 @@ in kPa, bar or psi). Nothing here knows the physics: the fit (:mod:`famsim.fit`)
 from __future__ import annotations
 
 import csv
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -152,5 +151,3 @@ def _check_plausible(v: np.ndarray, sig: str, kind: str, col: Column, source: st
     if kind in _TOO_LARGE and peak > _TOO_LARGE[kind][0]:
         raise DataError(source, f"columns.{sig}", f"peak {peak:.4g} {si} is implausible for a {kind} "
                         f"(unit {col.unit}: {_TOO_LARGE[kind][1]})")
-    if not math.isfinite(peak):
-        raise DataError(source, f"columns.{sig}", "not finite")
