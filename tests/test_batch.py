@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from conftest import case
+from famsim.config.paths import scene_path
+from famsim.config.scene import load_scene, with_overrides
 from famsim.errors import DivergenceError
-from famsim.sim import batch
+from famsim.sim import batch, compiled
 from famsim.sim.simulation import Simulation
 
 
@@ -71,3 +73,19 @@ def test_a_batch_runs_a_case_the_compiled_loop_cannot_take(tmp_path):
     c = case(duration=0.2, controller={"type": lead})
     assert not batch.supports(c) and batch.supports(case())
     _same(_single(c), batch.run_many([c, case(duration=0.2)], 2)[0])
+
+
+def test_limb_and_task_cases_run_on_threads_and_step_their_own_twin():
+    """A limb case and a recruitment task take the compiled loop in a batch, stepping their twin
+    in their own run (no shared twin), and give the single runs' records."""
+    limb = with_overrides(load_scene(scene_path("arm_1dof.yaml")).cases[0], sim={"duration": 0.2})
+    task = with_overrides(load_scene(scene_path("recruitment_arm.yaml")).cases[1], sim={"duration": 0.2})
+    assert batch.supports(limb) and batch.supports(task)
+    assert not compiled.shares_twin(limb) and not compiled.shares_twin(task) and compiled.shares_twin(case())
+    with pytest.raises(ValueError, match="only a compiled run of a mass-spring-damper"):
+        Simulation(limb).desired()
+    out = batch.run_many([limb, task, case(duration=0.2)], 2)
+    for c, rec in zip((limb, task), out[:2], strict=True):
+        alone = _single(c)
+        _same(alone, rec)
+        np.testing.assert_array_equal(alone.limb_qpos, rec.limb_qpos)

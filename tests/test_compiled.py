@@ -2,6 +2,7 @@
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -111,9 +112,101 @@ def test_a_numerical_divergence_fails_with_the_same_error_at_the_same_tick():
     assert out[1][0].startswith("case 't': the simulation diverged at t = ") and 0 < out[1][1] < 10
 
 
-def test_limbs_and_tasks_keep_the_python_loop():
-    assert compiled.supports(case())
-    for scene in ("msd_mjcf.yaml", "recruitment_arm.yaml"):
-        c = load_scene(scene_path(scene)).cases[0]
+def _scene_case(scene, name, duration, **sections):
+    c = next(c for c in load_scene(scene_path(scene)).cases if c.name == name)
+    return with_overrides(c, sim={"duration": duration}, **sections)
+
+
+@pytest.mark.parametrize("scene, name, sensors", [
+    ("arm_1dof.yaml", "step_pi_ff", NOISY), ("arm_1dof.yaml", "sine_pi", {}),
+    ("knee_seated.yaml", "sine_pi_ff", {}), ("arm_2dof.yaml", "sine_pi_ff", NOISY),
+])
+def test_limbs_give_the_same_bits_joint_positions_and_end_state(scene, name, sensors):
+    """The emulated limb stepped in the compiled loop: rows, both limbs' joint positions and the
+    limb's own MuJoCo state agree bit for bit, and the viewer steps on alike from there."""
+    py, a, cc, b = _both(_scene_case(scene, name, 0.5, sensors=sensors))
+    _assert_same(a, b)
+    np.testing.assert_array_equal(a.limb_qpos, b.limb_qpos)
+    assert np.ptp(b.limb_qpos) > 0.05  # the limb moved (rad)
+    s, t = py.snapshot(), cc.snapshot()
+    np.testing.assert_array_equal(s.load[0], t.load[0])  # the limb's integration state
+    assert s.load[1:] == t.load[1:] and s.controller == t.controller and s.filter == t.filter
+    assert py.sample() == cc.sample()
+    assert py.step() == cc.step()
+
+
+@pytest.mark.parametrize("name, sections", [
+    # a 200 kPa supply: one MU cannot hold the steps, a second is recruited and released again
+    ("orderly_steps", {"bundle": {"supply_pressure": 200e3}, "task": {"frequency_hz": 2.0}}),
+    ("all_sine", {}),
+])
+def test_tasks_and_recruitment_give_the_same_bits(name, sections):
+    py, a, cc, b = _both(_scene_case("recruitment_arm.yaml", name, 1.0, **sections))
+    _assert_same(a, b)
+    for field in ("limb_qpos", "mu_pressure", "active_mus"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    np.testing.assert_equal(a.energy, b.energy)  # an idle MU's efficiency is NaN
+    active = b.active_mus
+    if name.startswith("orderly"):
+        assert active[0] == 1 and active.max() == 2 and np.count_nonzero(np.diff(active)) == 2
+    else:
+        assert (active == 3).all()
+    s, t = py.snapshot(), cc.snapshot()
+    assert s.task[:2] == t.task[:2] and s.task[4] == t.task[4]  # the integrals, the twin's last x_des
+    assert (s.task[2].active, s.task[3].active) == (t.task[2].active, t.task[3].active)
+    assert py.step() == cc.step()
+
+
+@pytest.mark.parametrize("short_row", [True, False])
+def test_the_limb_reads_its_path_as_a_whole_forward_pass_does(short_row):
+    """MjcfLoad reads x and v by kinematics, com, tendon and J qvel (a long Jacobian row: by
+    mj_fwdVelocity): the bits of mj_forward's."""
+    for scene in ("arm_1dof.yaml", "arm_2dof.yaml"):
+        sim = Simulation(_scene_case(scene, "sine_pi", 0.2), compiled=False)
+        load, rng = sim.load, np.random.default_rng(3)
+        load.short_row = short_row
+        for _ in range(300):
+            x, v, _ = load.step(rng.uniform(0.0, 400.0))
+            mujoco.mj_forward(load.model, load.data)
+            assert (x, v) == (load.l0 - load.data.ten_length[load.t], -load.data.ten_velocity[load.t])
+        assert load.data.qvel.any()
+
+
+def test_a_long_jacobian_row_reads_alike_on_both_loops():
+    """The mj_fwdVelocity branch of a limb whose path spans four or more joints (none shipped:
+    the two-joint arm is sent down it)."""
+    c = _scene_case("arm_2dof.yaml", "sine_pi_ff", 0.3)
+    py, cc = Simulation(c, compiled=False), Simulation(c)
+    py.load.short_row = cc.load.short_row = False
+    _assert_same(py.run(), cc.run())
+
+
+def test_plug_ins_keep_the_python_loop():
+    limb = load_scene(scene_path("recruitment_arm.yaml")).cases[0]
+    assert compiled.supports(case()) and compiled.supports(limb)
+    for c in (dataclasses.replace(limb, bundle=dataclasses.replace(limb.bundle, recruitment="r.py:R")),
+              dataclasses.replace(limb, load=dataclasses.replace(limb.load, type="l.py:L"), task=case().task),
+              dataclasses.replace(limb, controller=dataclasses.replace(limb.controller, type="external"))):
         assert not compiled.supports(c)
-        assert Simulation(c)._compiled is None
+
+
+def test_a_diverging_limb_fails_with_the_same_error_at_the_same_tick():
+    """The emulated limb's force actuator at a gain of 1e9 (changed behind the model checks): its
+    first tick's MuJoCo warning stops both loops there, with MuJoCo's message."""
+    out = []
+    for flag in (False, True):
+        sim = Simulation(_scene_case("arm_1dof.yaml", "step_pi_ff", 0.5), compiled=flag)
+        sim.load.model.actuator_gainprm[sim.load.a, 0] = 1e9
+        out.append((_error(sim), sim.tick))
+    assert out[0] == out[1]
+    assert out[1][1] == 1 and "(MuJoCo: Nan, Inf or huge value in QACC" in out[1][0]
+
+
+def test_a_task_on_one_fam_gives_the_same_bits_and_its_pressure():
+    """No bundle: the task's one FAM is the one MU whose commanded pressure is recorded."""
+    c = _scene_case("arm_1dof.yaml", "step_pi_ff", 0.5,
+                    task={"type": "sine", "joint": "elbow", "offset_deg": 10.0, "amplitude_deg": 8.0})
+    _, a, _, b = _both(c)
+    _assert_same(a, b)
+    np.testing.assert_array_equal(a.mu_pressure, b.mu_pressure)
+    assert b.mu_pressure.shape == (501, 1) and b.mu_pressure.max() > 100e3 and (b.active_mus == 1).all()

@@ -99,6 +99,8 @@ class _Worker:
         try:
             if key is None:
                 return self.sim.run()
+            if not compiled.shares_twin(case):  # a limb's or a task's twin is stepped in its run
+                return self.sim.run()
             return self.sim.run(self.twins.get(case, self.sim))
         finally:
             if key is None:

@@ -1,17 +1,21 @@
 """The tick loop of :meth:`Simulation.run` in compiled code, for the built-in loop pieces.
 
-For a mass-spring-damper load driven by the pressure input (no task), with the built-in
-position controller (pi, pi_ff), the whole run -- load cell (noise, range, tare, Butterworth),
-exact-ZOH load, controller, LVDT, the rig's and the twin's MuJoCo steps and the recording --
-is one numba call: MuJoCo's C functions are called through their addresses in the libmujoco
-that the ``mujoco`` package ships and runs (the one whose callback pointers famsim installs),
-the MjData arrays are numpy views handed in once. No Python runs per tick.
+For a mass-spring-damper or a limb load (``load.type: mjcf``), driven by the pressure input or
+by a joint-angle task with a built-in recruitment (all, orderly), with the built-in position
+controller (pi, pi_ff), the whole run -- load cell (noise, range, tare, Butterworth), the
+emulated load (exact-ZOH mass-spring-damper, or the limb's own MuJoCo steps), controller, LVDT,
+task and recruitment, the rig's and the twin's MuJoCo steps and the recording -- is one numba
+call: MuJoCo's C functions are called through their addresses in the libmujoco that the
+``mujoco`` package ships and runs (the one whose callback pointers famsim installs), the MjData
+arrays are numpy views handed in once. No Python runs per tick.
 
 Every formula is written in the same order as its Python original (``MassSpringDamper.step``,
-``PositionController.command``, ``LoadCell.read``, ``Butterworth2.__call__``, the variants'
-``pressures``), and numba does not reassociate floating point without fastmath, so both paths
-give the same bits (tests/test_compiled.py). The function addresses are arguments, not
-constants, so numba caches the loop on disk like the physics.
+``MjcfLoad.step``, ``PositionController.command``, ``LoadCell.read``, ``Butterworth2.__call__``,
+the variants' ``pressures``) or is the very function the Python loop calls (the task's
+:func:`~famsim.sim.task.demand`, :func:`~famsim.sim.recruitment.orderly`, the limb's
+:func:`~famsim.sim.loads.tendon_velocity`), and numba does not reassociate floating point
+without fastmath, so both paths give the same bits (tests/test_compiled.py). The function
+addresses are arguments, not constants, so numba caches the loop on disk like the physics.
 """
 
 from __future__ import annotations
@@ -37,8 +41,10 @@ from famsim.physics import bundle, fam, hydraulics as hy, kernels_stamp
 from famsim.physics.callbacks import KIND_FAM, KIND_FAM_GAS, KIND_FAM_LAG, KIND_FAM_MU
 from famsim.records import COLUMNS
 from famsim.sim.control import PositionController
-from famsim.sim.loads import MassSpringDamper
+from famsim.sim.loads import MassSpringDamper, MjcfLoad, tendon_velocity
+from famsim.sim.recruitment import AllTogether, Orderly, fams_upto, orderly, pressure_for
 from famsim.sim.sensors import LoadCell, Lvdt
+from famsim.sim.task import JointTask, Law, demand
 
 _T, _X_DES, _X_REF, _X_ACT, _F, _P_A, _P_B, _U, _SPOOL, _V_REF = (COLUMNS.index(c) for c in COLUMNS)
 
@@ -52,17 +58,28 @@ SPOOL_BOUND = 100.0
 OK, DIVERGED, BEYOND_STROKE, HALTED = 0, 1, 2, 3
 
 # Where the addresses of the C functions sit in the loop's function table.
-_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _CLOCK = range(7)
-_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon")
+_FORWARD, _FWD_ACTUATION, _EULER, _STEP, _KINEMATICS, _TENDON, _COM_POS, _FWD_VELOCITY, _CLOCK = range(9)
+_MJ_FUNCTIONS = ("mj_forward", "mj_fwdActuation", "mj_Euler", "mj_step", "mj_kinematics", "mj_tendon",
+                 "mj_comPos", "mj_fwdVelocity")
 
 
 def supports(case: CaseConfig) -> bool:
-    """Whether the compiled loop runs this case: the built-in mass-spring-damper load (the exact-ZOH
-    one of :class:`MassSpringDamper`) and a built-in controller (pi, pi_ff) under the pressure
-    input, undelayed; limbs, tasks, plug-ins, external and replayed controllers and a command
-    delay are Python objects, so they keep the Python loop."""
-    return (case.load.type == "msd" and case.task.type == "none"
-            and case.controller.type in ("pi", "pi_ff") and case.controller.delay_s == 0.0)
+    """Whether the compiled loop runs this case: a built-in load (the exact-ZOH mass-spring-damper
+    of :class:`MassSpringDamper` or a limb, :class:`MjcfLoad`), a built-in controller (pi, pi_ff),
+    undelayed, under the pressure input or a task with a built-in recruitment (all, orderly);
+    plug-ins, external and replayed controllers and a command delay are Python objects, so they
+    keep the Python loop."""
+    return (case.load.type in ("msd", "mjcf") and case.controller.type in ("pi", "pi_ff")
+            and case.controller.delay_s == 0.0
+            and (case.task.type == "none" or case.bundle.recruitment in ("all", "orderly")))
+
+
+def shares_twin(case: CaseConfig) -> bool:
+    """Whether a compiled run of this case may read its desired twin's run from another's
+    (:meth:`CompiledRun.desired`, :mod:`famsim.sim.batch`): a mass-spring-damper under the pressure
+    input. A limb's twin is recorded joint by joint and a task's twin recruits on its own state,
+    so those step their twin in their own run."""
+    return supports(case) and case.load.type == "msd" and case.task.type == "none"
 
 
 # ----------------------------------------------------------------------------- C calls
@@ -144,18 +161,22 @@ class Plant(NamedTuple):
     model: int
     data: int
     qpos: np.ndarray
+    qvel: np.ndarray
     qacc: np.ndarray
     act: np.ndarray
     ctrl: np.ndarray
     sensordata: np.ndarray
     ten_length: np.ndarray
+    ten_velocity: np.ndarray
+    ten_J: np.ndarray
+    ten_J_colind: np.ndarray
     warnings: np.ndarray  # mjData.warning[:].number (a strided int32 view)
     fams: np.ndarray  # actuator ids of the bundle's FAMs
 
 
-def _plant(m: mujoco.MjModel, d: mujoco.MjData, fams: tuple[int, ...]) -> Plant:
-    return Plant(m._address, d._address, d.qpos, d.qacc, d.act, d.ctrl, d.sensordata, d.ten_length,
-                 d.warning.number, np.asarray(fams, dtype=np.int64))
+def _plant(m: mujoco.MjModel, d: mujoco.MjData, fams: tuple[int, ...] = ()) -> Plant:
+    return Plant(m._address, d._address, d.qpos, d.qvel, d.qacc, d.act, d.ctrl, d.sensordata, d.ten_length,
+                 d.ten_velocity, d.ten_J, m.ten_J_colind, d.warning.number, np.asarray(fams, dtype=np.int64))
 
 
 class Loop(NamedTuple):
@@ -199,6 +220,14 @@ class Loop(NamedTuple):
     p10: float
     p11: float
     g1: float
+    # a limb (MjcfLoad): its steps a tick, its FAM path and Jacobian row, its force actuator
+    limb: bool
+    limb_n: int
+    limb_tendon: int
+    limb_j_adr: int
+    limb_j_nnz: int
+    limb_short_row: bool
+    limb_force: int
     # position controller
     kp: float
     ki: float
@@ -215,9 +244,55 @@ class Loop(NamedTuple):
     mu_user: np.ndarray
 
 
-# Indices of the loop's end state (the loop starts from rest).
-(S_X, S_V, S_INTEGRAL, S_Z1, S_Z2, S_PRIMED, S_U, S_F, S_TWIN_NS) = range(9)
-N_STATE = 9
+class Task(NamedTuple):
+    """A joint-angle task and its recruitment, rig and twin alike (``on`` False: the pressure
+    input drives the FAMs)."""
+
+    on: bool
+    law: Law
+    orderly: bool  # else all MUs together
+    fams_upto: np.ndarray  # the FAMs of the first k MUs
+    prm: np.ndarray
+    supply: float
+    up: float
+    down: float
+    fam_mu: np.ndarray  # the MU of each FAM (rig and twin list their FAMs alike)
+
+
+_NO_LAW = Law(False, 0.0, 0.0, 0.0, np.zeros(2), np.zeros(2), 0.0, 0.0, 0.0, 0.0)
+
+# Indices of the loop's state: the task's and recruitment's in (from reset), everything out.
+(S_X, S_V, S_INTEGRAL, S_Z1, S_Z2, S_PRIMED, S_U, S_F, S_TWIN_NS,
+ S_TASK, S_TASK_TWIN, S_ACTIVE, S_ACTIVE_TWIN, S_X_DES_PREV) = range(14)
+N_STATE = 14
+
+
+@njit(cache=True, nogil=True)
+def _limb_read(c, limb, fns) -> tuple[float, float]:
+    """``MjcfLoad._read``: the FAM path's shortening and rate, read fresh after the steps."""
+    _mj(fns[_KINEMATICS], limb.model, limb.data)
+    _mj(fns[_COM_POS], limb.model, limb.data)
+    _mj(fns[_TENDON], limb.model, limb.data)
+    if c.limb_short_row:
+        v = tendon_velocity(limb.ten_J, c.limb_j_adr, c.limb_j_nnz, limb.ten_J_colind, limb.qvel)
+    else:
+        _mj(fns[_FWD_VELOCITY], limb.model, limb.data)
+        v = limb.ten_velocity[c.limb_tendon]
+    return c.l0 - limb.ten_length[c.limb_tendon], -v
+
+
+@njit(cache=True, nogil=True)
+def _recruit(task, t, x, v, eps, integral, active, plant):
+    """The task's demand and the recruitment's MU pressures into the plant's FAMs (``_measure``,
+    ``_tick_direct``); returns the task's integral and the MUs active after it."""
+    f, integral = demand(task.law, t, x, v, integral)
+    if task.orderly:
+        active, p = orderly(f, eps, task.fams_upto, active, task.prm, task.supply, task.up, task.down)
+    else:
+        p = pressure_for(f, task.fams_upto[len(task.fams_upto) - 1], eps, task.prm, task.supply)
+    for i in range(len(plant.fams)):
+        plant.ctrl[plant.fams[i]] = p if task.fam_mu[i] < active else 0.0
+    return integral, active
 
 
 @functools.cache
@@ -229,23 +304,34 @@ def _loop_kernel(stamp: int):
     """The loop, a closure over the physics kernels' stamp (see :func:`kernels_stamp`)."""
 
     @njit(cache=True, nogil=True)
-    def run(c, rig, twin, fns, clock, state, data, mu_pressure, desired, twin_stop, halt):
+    def run(c, task, rig, twin, limb, fns, clock, state, data, mu_pressure, qpos_trace, active_trace, desired,
+            twin_stop, halt):
         """Ticks 0..n_ticks from rest as ``Simulation._tick``; returns (status, the tick it stopped
-        at, hit end stop) and the end state in ``state``. A non-empty ``desired`` is the twin's
-        x_des of every tick, run before (``twin`` below, :meth:`CompiledRun.desired`; ``twin_stop``
-        the tick its checks stopped it at, -1 for none): the twin is then not stepped here.
-        ``halt[0]`` set (by another thread) stops the run after the tick under way."""
+        at, hit end stop) and the end state in ``state`` (which brings the task's start state). A
+        non-empty ``desired`` is the twin's x_des of every tick, run before (``twin`` below,
+        :meth:`CompiledRun.desired`; ``twin_stop`` the tick its checks stopped it at, -1 for none):
+        the twin is then not stepped here (a mass-spring-damper under the pressure input only:
+        :func:`shares_twin`). ``halt[0]`` set (by another thread) stops the run after the tick
+        under way."""
         stamp  # noqa: B018 -- a closure value, so in the cache key
         shared = len(desired) > 0
-        x = v = integral = z1 = z2 = u = f_meas = twin_ns = 0.0
+        x = v = integral = z1 = z2 = u = f_meas = twin_ns = x_des_prev = 0.0
+        task_integral, task_integral_twin = state[S_TASK], state[S_TASK_TWIN]
+        active, active_twin = int(state[S_ACTIVE]), int(state[S_ACTIVE_TWIN])
         primed = False
         ts = np.zeros(2, dtype=np.int64)
         status, tick, end_stop = OK, 0, False
+        nq = twin.qpos.shape[0]
         for k in range(c.n_ticks + 1):
-            # measure: the pressure input into every FAM, a fresh forward pass, the load cell
+            # measure: the pressure input (or the task's recruitment) into every FAM, a fresh
+            # forward pass, the load cell
             p = c.pressure[k]
-            for a in rig.fams:
-                rig.ctrl[a] = p
+            if task.on:
+                task_integral, active = _recruit(task, k * c.dt, x, v, rig.qpos[c.qpos] / c.l0, task_integral,
+                                                 active, rig)
+            else:
+                for a in rig.fams:
+                    rig.ctrl[a] = p
             _mj(fns[_FORWARD], rig.model, rig.data)
             raw = rig.sensordata[c.force_sensor]
             if c.cell_gain:  # as Simulation._measure
@@ -303,18 +389,31 @@ def _loop_kernel(stamp: int):
                         mu_pressure[k, j] = bundle.mu_pressure(rig.act[c.mu_adr[j] + bundle.PSI], eps, c.mu_user[j])
                     elif kind == KIND_FAM_GAS:
                         mu_pressure[k, j] = bundle.gas_pressure(rig.act[c.mu_adr[j] + bundle.PSI], eps, c.mu_user[j])
+            if qpos_trace.shape[1]:
+                qpos_trace[k, :nq] = limb.qpos
+                qpos_trace[k, nq:] = twin.qpos
+            if active_trace.shape[0]:
+                active_trace[k] = active
             tick = k
             if k >= c.n_ticks:
                 break
-            # actuate: the emulated load under the measured force (exact ZOH, on its rope)
-            net = f_meas - c.m * c.g
-            x0, v0 = x, v
-            x = c.p00 * x0 + c.p01 * v0 + c.g0 * net
-            v = c.p10 * x0 + c.p11 * v0 + c.g1 * net
-            if x <= 0.0:
-                x = v = a_ref = 0.0
-            else:
-                a_ref = (net - c.c * v - c.k * x) / c.m
+            # actuate: the emulated load under the measured force
+            if c.limb:  # its own steps, the FAM pulling along the path
+                limb.ctrl[c.limb_force] = -f_meas
+                for _ in range(c.limb_n):
+                    _mj(fns[_STEP], limb.model, limb.data)
+                v_old = v
+                x, v = _limb_read(c, limb, fns)
+                a_ref = (v - v_old) / c.dt
+            else:  # exact ZOH, on its rope
+                net = f_meas - c.m * c.g
+                x0, v0 = x, v
+                x = c.p00 * x0 + c.p01 * v0 + c.g0 * net
+                v = c.p10 * x0 + c.p11 * v0 + c.g1 * net
+                if x <= 0.0:
+                    x = v = a_ref = 0.0
+                else:
+                    a_ref = (net - c.c * v - c.k * x) / c.m
             # the position controller on the LVDT reading
             e = x - (x_act + c.lvdt_noise[k])
             u = c.kp * e + c.ki * integral
@@ -333,16 +432,24 @@ def _loop_kernel(stamp: int):
             for _ in range(c.substeps - 1):
                 _mj(fns[_STEP], rig.model, rig.data)
             row[_U] = u
-            # the twin through the same tick
+            # the twin through the same tick (its task on its own state: x_des is still fresh)
             if not shared:
                 t0 = _now(fns, clock, ts)
-                _twin_step(c, twin, fns, p)
+                if task.on:
+                    rate = (x_des - x_des_prev) / c.dt
+                    task_integral_twin, active_twin = _recruit(task, k * c.dt, x_des, rate, x_des / c.l0,
+                                                               task_integral_twin, active_twin, twin)
+                    x_des_prev = x_des
+                    for _ in range(c.substeps):
+                        _mj(fns[_STEP], twin.model, twin.data)
+                else:
+                    _twin_step(c, twin, fns, p)
                 twin_ns += _now(fns, clock, ts) - t0
             tick = k + 1
             # the checks of Simulation._check
             x_act = rig.qpos[c.qpos]
             twin_failed = tick == twin_stop if shared else _twin_failed(twin)
-            if (_warned(rig.warnings) or twin_failed
+            if (_warned(rig.warnings) or twin_failed or (c.limb and _warned(limb.warnings))
                     or not math.isfinite(x_act) or not math.isfinite(x)
                     or abs(rig.act[c.act_adr + c.spool]) > SPOOL_BOUND * c.u_max):
                 status = DIVERGED
@@ -358,6 +465,8 @@ def _loop_kernel(stamp: int):
         state[S_X], state[S_V], state[S_INTEGRAL] = x, v, integral
         state[S_Z1], state[S_Z2], state[S_PRIMED] = z1, z2, 1.0 if primed else 0.0
         state[S_U], state[S_F], state[S_TWIN_NS] = u, f_meas, twin_ns
+        state[S_TASK], state[S_TASK_TWIN], state[S_X_DES_PREV] = task_integral, task_integral_twin, x_des_prev
+        state[S_ACTIVE], state[S_ACTIVE_TWIN] = active, active_twin
         return status, tick, end_stop
 
     @njit(cache=True, nogil=True)
@@ -433,6 +542,7 @@ class Outcome:
     u: float  # the command held from the last tick
     f_meas: float  # the last load-cell reading
     twin_s: float  # wall time spent on the twin
+    x_des_prev: float  # the twin's x_des its task last saw
 
 
 class CompiledRun:
@@ -442,24 +552,35 @@ class CompiledRun:
 
     def __init__(self, case: CaseConfig, rig_model: mujoco.MjModel, rig: mujoco.MjData, idx: RigIndex,
                  direct_model: mujoco.MjModel, direct: mujoco.MjData, direct_fams: tuple[int, ...],
-                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray, cell_gain: float) -> None:
+                 direct_tendon: int, mu_of: list[int], cylinder, cyl: np.ndarray, cell_gain: float,
+                 load: MassSpringDamper | MjcfLoad) -> None:
         self.case = case
         self.rig = _plant(rig_model, rig, idx.fams)
         self.twin = _plant(direct_model, direct, direct_fams)
-        self._keep = (rig_model, rig, direct_model, direct)  # the owners of the views and addresses
+        # A limb steps its own model; else the twin stands in (numba types the argument, the loop
+        # does not touch it).
+        self.limb = _plant(load.model, load.data) if isinstance(load, MjcfLoad) else self.twin
+        self._keep = (rig_model, rig, direct_model, direct, load)  # the owners of the views and addresses
         self.idx, self.direct_tendon, self.cylinder, self.cyl = idx, direct_tendon, cylinder, cyl
         self.cell_gain = cell_gain
+        self.fam_mu = np.asarray(mu_of, dtype=np.int64)
         # the first FAM of each MU: the one whose pressure the trace records
-        first = [idx.fams[mu_of.index(j)] for j in range(len(case.bundle.mu_fams))]
+        first = [idx.fams[mu_of.index(j)] for j in range(len(case.bundle.mu_fams or (1,)))]
         user = rig_model.actuator_user[first]
         self.mu = (np.asarray(first, dtype=np.int64), user[:, 0].copy(),
                    rig_model.actuator_actadr[first].astype(np.int64), user[:, 1:].copy())
 
-    def _loop(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
-              pressure: list[float]) -> Loop:
+    def _loop(self, load: MassSpringDamper | MjcfLoad, controller: PositionController, cell: LoadCell,
+              lvdt: Lvdt, pressure: list[float]) -> Loop:
         case, idx, flt = self.case, self.idx, cell.filter
         b = (flt.b0, flt.b1, flt.b2, flt.a1, flt.a2) if flt is not None else (0.0,) * 5
-        msd = (load.m, load.k, load.c, load.g, load._p00, load._p01, load._g0, load._p10, load._p11, load._g1)
+        if isinstance(load, MassSpringDamper):
+            msd = (load.m, load.k, load.c, load.g,
+                   load._p00, load._p01, load._g0, load._p10, load._p11, load._g1)
+            limb = (False, 0, 0, 0, 0, True, 0)
+        else:
+            msd = (0.0,) * 10
+            limb = (True, load.n, load.t, load.j_adr, load.j_nnz, load.short_row, load.a)
         ctl = (controller.kp, controller.ki, controller.dt, controller.u_max)
         return Loop(case.n_ticks, case.substeps, 1.0 / case.controller.rate_hz, idx.qpos, idx.force_sensor,
                     idx.force_axis_sign, idx.cylinder, idx.act_adr, self.cylinder.spool,
@@ -468,7 +589,7 @@ class CompiledRun:
                     0.5 * case.cylinder.stroke, np.asarray(pressure, dtype=np.float64),
                     np.asarray(cell.noise, dtype=np.float64), np.asarray(lvdt.noise, dtype=np.float64),
                     float(cell.full_scale), float(cell.tare), flt is not None, *map(float, b),
-                    *map(float, msd), *map(float, ctl), controller.feedforward, float(controller.lead),
+                    *map(float, msd), *limb, *map(float, ctl), controller.feedforward, float(controller.lead),
                     float(controller.gain_up), float(controller.gain_down), *self.mu)
 
     def desired(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
@@ -485,25 +606,51 @@ class CompiledRun:
         x_des.flags.writeable = False
         return Desired(x_des, int(stop), 1e-9 * float(ns))
 
-    def run(self, load: MassSpringDamper, controller: PositionController, cell: LoadCell, lvdt: Lvdt,
-            pressure: list[float], data: np.ndarray, mu_pressure: np.ndarray | None,
+    def _task(self, task: JointTask | None, recruit) -> Task:
+        if task is None:
+            return Task(False, _NO_LAW, False, np.zeros(2, dtype=np.int64), np.zeros(1), 0.0, 0.0, 0.0,
+                        self.fam_mu)
+        assert isinstance(recruit, (AllTogether, Orderly))  # supports() let no plug-in through
+        up, down = (recruit.up, recruit.down) if isinstance(recruit, Orderly) else (0.0, 0.0)
+        return Task(True, task.law, isinstance(recruit, Orderly), fams_upto(recruit.mu_fams),
+                    np.asarray(recruit.prm, dtype=np.float64), float(recruit.supply), float(up), float(down),
+                    self.fam_mu)
+
+    def run(self, load: MassSpringDamper | MjcfLoad, controller: PositionController, cell: LoadCell,
+            lvdt: Lvdt, pressure: list[float], data: np.ndarray, trace, tasks: tuple | None = None,
             desired: Desired | None = None, halt: np.ndarray | None = None) -> Outcome:
         """All ticks from rest (after ``Simulation.reset``, callbacks installed); fills ``data``
-        (and ``mu_pressure``) up to the tick the run stopped at. With ``desired`` (the same case's
-        twin, :meth:`desired`) the twin is read from it instead of stepped. ``halt``: a one-element
-        int8 array that stops the run (status HALTED) when another thread sets it."""
+        and the ``trace`` (limb joint positions, MU pressures, active MUs) up to the tick the run
+        stopped at. ``tasks``: (task, the twin's task, recruitment, the twin's recruitment), at
+        their start state; they end where the Python loop leaves them. With ``desired`` (the same
+        case's twin, :meth:`desired`) the twin is read from it instead of stepped. ``halt``: a
+        one-element int8 array that stops the run (status HALTED) when another thread sets it."""
         if not _callbacks_seen():
             raise FamsimError("the compiled loop's libmujoco has no famsim callbacks installed")
+        task, task_twin, recruit, recruit_twin = tasks if tasks is not None else (None,) * 4
         state = np.zeros(N_STATE)
-        trace = mu_pressure if mu_pressure is not None else np.empty((len(data), 0))
+        if task is not None:
+            state[S_TASK], state[S_TASK_TWIN] = task.integral, task_twin.integral
+            state[S_ACTIVE], state[S_ACTIVE_TWIN] = recruit.active, recruit_twin.active
+
+        def view(a, shape):
+            return a if a is not None else np.empty(shape)
+
+        n = len(data)
         given, stop = (desired.x_des, desired.stop) if desired is not None else (np.empty(0), -1)
         status, tick, end_stop = _kernel()[0](
-            self._loop(load, controller, cell, lvdt, pressure), self.rig, self.twin, _functions(),
-            time.CLOCK_MONOTONIC, state, data, trace, given, stop, _NO_HALT if halt is None else halt)
+            self._loop(load, controller, cell, lvdt, pressure), self._task(task, recruit),
+            self.rig, self.twin, self.limb, _functions(), time.CLOCK_MONOTONIC, state, data,
+            view(trace.mu_pressure, (n, 0)), view(trace.qpos, (n, 0)), view(trace.active, (0,)),
+            given, stop, _NO_HALT if halt is None else halt)
         load.x, load.v = float(state[S_X]), float(state[S_V])
         controller.integral = float(state[S_INTEGRAL])
         if cell.filter is not None:
             cell.filter.z1, cell.filter.z2, cell.filter._primed = (float(state[S_Z1]), float(state[S_Z2]),
                                                                    bool(state[S_PRIMED]))
+        if task is not None:
+            task.integral, task_twin.integral = float(state[S_TASK]), float(state[S_TASK_TWIN])
+            recruit.active, recruit_twin.active = int(state[S_ACTIVE]), int(state[S_ACTIVE_TWIN])
         twin_s = desired.wall_s if desired is not None else 1e-9 * float(state[S_TWIN_NS])
-        return Outcome(int(status), int(tick), bool(end_stop), float(state[S_U]), float(state[S_F]), twin_s)
+        return Outcome(int(status), int(tick), bool(end_stop), float(state[S_U]), float(state[S_F]), twin_s,
+                       float(state[S_X_DES_PREV]))

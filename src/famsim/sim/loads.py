@@ -21,6 +21,7 @@ from typing import Any, Protocol
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from famsim.config.scene import CaseConfig
 from famsim.errors import PluginError
@@ -108,9 +109,30 @@ class MassSpringDamper:
         return x, v, (net - self.c * v - self.k * x) / self.m
 
 
+# MuJoCo sums a sparse row of four or more entries in four partial sums (mju_dotSparse); below
+# four it adds them in order, as :func:`tendon_velocity` does.
+SHORT_ROW = 4
+
+
+@njit(cache=True)
+def tendon_velocity(ten_j: np.ndarray, adr: int, nnz: int, colind: np.ndarray, qvel: np.ndarray) -> float:
+    """A tendon's velocity, its sparse Jacobian row (from ``mj_tendon``) times qvel, summed in
+    the order of ``mj_fwdVelocity`` for rows shorter than :data:`SHORT_ROW` (the same bits)."""
+    v = 0.0
+    for i in range(adr, adr + nnz):
+        v += ten_j[i] * qvel[colind[i]]
+    return v
+
+
 class MjcfLoad:
     """An emulated limb: its own MjModel stepped through each control tick under the measured
-    FAM force applied along the FAM path; returns the path's shortening, rate and acceleration."""
+    FAM force applied along the FAM path; returns the path's shortening, rate and acceleration.
+
+    The path is read fresh after the steps (``mj_step`` leaves tendon length and velocity one
+    step old) by the position stages it needs -- kinematics, com, tendon -- and J qvel, not a
+    whole ``mj_forward`` (no constraint solve); a row of :data:`SHORT_ROW` or more entries takes
+    ``mj_fwdVelocity``. The next ``mj_step`` recomputes everything, so the trajectory is that of
+    a full forward pass (tests/test_compiled.py)."""
 
     def __init__(self, case: CaseConfig, dt: float) -> None:
         self.model = limb_spec(case, "emulated").compile()
@@ -119,6 +141,8 @@ class MjcfLoad:
         self.t = self.model.tendon(TENDON).id
         self.a = self.model.actuator("load_force").id
         self.n = round(dt / self.model.opt.timestep)
+        self.j_adr, self.j_nnz = int(self.model.ten_J_rowadr[self.t]), int(self.model.ten_J_rownnz[self.t])
+        self.short_row = self.j_nnz < SHORT_ROW
         self.rest = rest_qpos(self.model, case.load.rest_key, str(case.load.file))
         self.reset()
 
@@ -130,8 +154,15 @@ class MjcfLoad:
 
     def _read(self) -> tuple[float, float]:
         m, d = self.model, self.data
-        mujoco.mj_forward(m, d)  # mj_step leaves tendon length and velocity one step old
-        return self.l0 - float(d.ten_length[self.t]), -float(d.ten_velocity[self.t])
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)  # the Jacobian's reference points
+        mujoco.mj_tendon(m, d)
+        if self.short_row:
+            v = tendon_velocity(d.ten_J, self.j_adr, self.j_nnz, m.ten_J_colind, d.qvel)
+        else:
+            mujoco.mj_fwdVelocity(m, d)
+            v = float(d.ten_velocity[self.t])
+        return self.l0 - float(d.ten_length[self.t]), -v
 
     def step(self, force: float) -> tuple[float, float, float]:
         self.data.ctrl[self.a] = -force  # the FAM pulls: a negative tendon force

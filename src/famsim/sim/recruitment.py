@@ -62,28 +62,51 @@ class AllTogether:
         return [p] * len(self.mu_fams)
 
 
+@njit(cache=True)
+def orderly(force: float, eps: float, fams_upto: np.ndarray, active: int, prm: np.ndarray, supply: float,
+            up: float, down: float) -> tuple[int, float]:
+    """One tick of orderly recruitment: the MUs active after it and their pressure (the rest at
+    0). ``fams_upto[k]``: the FAMs of the first k MUs. Compiled: both tick loops call it.
+
+    A pressure the tests already found for the final count is kept, not sought again
+    (:func:`pressure_for` is pure, so the same bits)."""
+    n = len(fams_upto) - 1
+    p, p_of = 0.0, -1  # a pressure found, and the MU count it is for
+    while active < n:
+        p, p_of = pressure_for(force, fams_upto[active], eps, prm, supply), active
+        if not p > up * supply:
+            break
+        active += 1
+    while active > 1:
+        q = pressure_for(force, fams_upto[active - 1], eps, prm, supply)
+        if not q < down * supply:
+            break
+        active -= 1
+        p, p_of = q, active
+    if p_of != active:
+        p = pressure_for(force, fams_upto[active], eps, prm, supply)
+    return active, p
+
+
+def fams_upto(mu_fams: Sequence[int]) -> np.ndarray:
+    """The FAMs of the first k MUs, for k = 0 .. len(mu_fams)."""
+    return np.concatenate(([0], np.cumsum(mu_fams))).astype(np.int64)
+
+
 class Orderly:
     """Orderly recruitment with hysteresis: the fewest MUs, smallest first, near supply."""
 
     def __init__(self, mu_fams: Sequence[int], prm: np.ndarray, supply: float,
                  up: float = 0.95, down: float = 0.7) -> None:
         self.mu_fams, self.prm, self.supply = list(mu_fams), prm, supply
+        self.upto = fams_upto(self.mu_fams)
         self.up, self.down = up, down
         self.active = 1
 
-    def _fams(self, k: int) -> int:
-        return sum(self.mu_fams[:k])
-
     def commands(self, force: float, eps: float) -> list[float]:
-        n = len(self.mu_fams)
-        while self.active < n and pressure_for(force, self._fams(self.active), eps, self.prm,
-                                               self.supply) > self.up * self.supply:
-            self.active += 1
-        while self.active > 1 and pressure_for(force, self._fams(self.active - 1), eps, self.prm,
-                                               self.supply) < self.down * self.supply:
-            self.active -= 1
-        p = pressure_for(force, self._fams(self.active), eps, self.prm, self.supply)
-        return [p if j < self.active else 0.0 for j in range(n)]
+        active, p = orderly(force, eps, self.upto, self.active, self.prm, self.supply, self.up, self.down)
+        self.active = int(active)
+        return [p if j < self.active else 0.0 for j in range(len(self.mu_fams))]
 
 
 def make(name: str, mu_fams: Sequence[int], prm: np.ndarray, supply: float, source: str = "<config>",

@@ -9,8 +9,8 @@ One control tick (zero-order hold at the controller rate):
      tick with MuJoCo (famsim's callbacks supply the FAM and cylinder physics).
 
 The viewer, the batch runner and sweeps all drive this object through the one tick loop
-(:meth:`Simulation.step`, :meth:`Simulation.run`); nothing downstream integrates physics. For a
-mass-spring-damper load :meth:`Simulation.run` runs the same loop compiled
+(:meth:`Simulation.step`, :meth:`Simulation.run`); nothing downstream integrates physics. For the
+built-in loads, controllers and recruitments :meth:`Simulation.run` runs the same loop compiled
 (:mod:`famsim.sim.compiled`, the same bits, no Python per tick).
 """
 
@@ -135,7 +135,7 @@ class Simulation:
         if compiled and compiled_loop.supports(case):
             self._compiled = compiled_loop.CompiledRun(
                 case, self.rig_model, self.rig, self.idx, self.direct_model, self.direct, self._direct_fams,
-                self._direct_tendon, self._mu_of, self.cylinder, self.cyl, self._cell_gain)
+                self._direct_tendon, self._mu_of, self.cylinder, self.cyl, self._cell_gain, self.load)
         self.reset()
 
     def _load_cell_gain(self) -> float:
@@ -474,9 +474,10 @@ class Simulation:
     def desired(self) -> compiled_loop.Desired:
         """The desired twin run alone from rest, to hand to :meth:`run` of any case with the same
         twin (the same FAM, load, pressure input, step and rate; :mod:`famsim.sim.batch`).
-        Compiled cases only."""
-        if self._compiled is None:
-            raise ValueError(f"case {self.case.name!r}: only a compiled run reads a shared twin")
+        Compiled mass-spring-damper cases under a pressure input only."""
+        if self._compiled is None or not compiled_loop.shares_twin(self.case):
+            raise ValueError(f"case {self.case.name!r}: only a compiled run of a mass-spring-damper "
+                             "under a pressure input reads a shared twin")
         self.reset()
         with callbacks.installed():
             out = self._compiled.desired(self.load, self.controller, self.load_cell, self.lvdt, self.pressure,
@@ -496,8 +497,9 @@ class Simulation:
         the twin's, timed apart inside the one loop. ``desired``: the twin's run of
         :meth:`desired`, read instead of stepping the twin (the same record; the twin's MjData
         stays at rest)."""
-        if desired is not None and self._compiled is None:
-            raise ValueError(f"case {self.case.name!r}: only a compiled run reads a shared twin")
+        if desired is not None and (self._compiled is None or not compiled_loop.shares_twin(self.case)):
+            raise ValueError(f"case {self.case.name!r}: only a compiled run of a mass-spring-damper "
+                             "under a pressure input reads a shared twin")
         self.reset()
         data = np.empty((self.n_ticks + 1, len(COLUMNS)))
         trace = _Trace(self)
@@ -515,9 +517,13 @@ class Simulation:
                       qpos_names(self.direct_model) if self.limb else None)
 
     def _run_compiled(self, data: np.ndarray, trace: _Trace, desired: compiled_loop.Desired | None) -> None:
+        tasks = (None if self.task is None
+                 else (self.task, self.task_direct, self.recruit, self.recruit_direct))
         out = self._compiled.run(self.load, self.controller, self.load_cell, self.lvdt, self.pressure, data,
-                                 trace.mu_pressure, desired, self.halt)
+                                 trace, tasks, desired, self.halt)
         self.tick, self._u, self._f_meas, self._twin_wall = out.tick, out.u, out.f_meas, out.twin_s
+        if self.task is not None:
+            self._x_des_prev = out.x_des_prev
         self.hit_end_stop = out.hit_end_stop
         if out.status == compiled_loop.DIVERGED:
             if desired is not None and out.tick == desired.stop:  # after the rig's, as they came

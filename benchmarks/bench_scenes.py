@@ -1,0 +1,80 @@
+"""Speed of the limb and recruitment scenes: real-time factor of a case, Python loop against the
+compiled one, side by side.
+
+For each case (its scene's own duration and step) this times, on one core, best of REPEATS taken
+in turn (so that the ratios compare timings of the same moment on a shared machine), what a user
+waits for: ``Simulation.run()`` from rest -- rig, emulated load, desired twin, task and
+recruitment, recording -- through the Python tick loop (``compiled=False``) and through the
+compiled one. Times are the thread's CPU time, which a machine shared with other work leaves
+intact. JIT compiles are warmed up first and not counted. The Table 1 case m = 5, zeta = 1 is
+the mass-spring-damper reference; a limb case steps three MuJoCo models a tick (rig, emulated
+limb, twin) where it steps two, so its compiled case runs at about 2/3 of the reference's.
+Targets (issue 11): limb scenes >= 40x, recruitment scenes >= 25x.
+
+    python benchmarks/bench_scenes.py
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import mujoco
+
+from famsim.config.paths import scene_path
+from famsim.config.scene import CaseConfig, load_scene
+from famsim.sim.simulation import Simulation
+
+CASES = (
+    ("paper_table1.yaml", "m5_z1"),
+    ("arm_1dof.yaml", "step_pi_ff"),
+    ("arm_1dof.yaml", "sine_pi"),
+    ("arm_2dof.yaml", "step_pi_ff"),
+    ("knee_seated.yaml", "sine_pi_ff"),
+    ("mini_cheetah_knee.yaml", None),
+    ("recruitment_arm.yaml", "all_sine"),
+    ("recruitment_arm.yaml", "orderly_steps"),
+)
+REPEATS = 3
+
+
+def scene_case(scene: str, name: str | None) -> CaseConfig:
+    cases = load_scene(scene_path(scene)).cases
+    return cases[0] if name is None else next(c for c in cases if c.name == name)
+
+
+def cpu_time(sim: Simulation) -> float:
+    t = time.thread_time()
+    sim.run()
+    return time.thread_time() - t
+
+
+def timings(c: CaseConfig) -> tuple[list[float], bool]:
+    """Best-of-REPEATS CPU times of the case's run on the Python and the compiled loop, and
+    whether the compiled loop took the case."""
+    py, cc = Simulation(c, compiled=False), Simulation(c)
+    py.run(), cc.run()  # warm
+    best = [float("inf")] * 2
+    for _ in range(REPEATS):
+        for i, t in enumerate((cpu_time(py), cpu_time(cc))):
+            best[i] = min(best[i], t)
+    return best, cc._compiled is not None
+
+
+def main() -> None:
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    print(f"famsim scene benchmark, mujoco {mujoco.__version__}, one core, best of {REPEATS} taken in turn;\n"
+          f"RTF = real-time factor of a case (simulated time / thread CPU time of Simulation.run());\n"
+          f"c/py = the compiled loop's speed over the Python loop's\n")
+    print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6}")
+    for scene, name in CASES:
+        c = scene_case(scene, name)
+        (py, cc), took = timings(c)
+        T = c.sim.duration
+        note = "" if took else "  (compiled loop does not take this case)"
+        print(f"{scene.removesuffix('.yaml'):<24} {c.name:<14} {T:>5.1f} {c.sim.timestep:>7.1e} "
+              f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x{note}")
+
+
+if __name__ == "__main__":
+    main()
