@@ -22,7 +22,8 @@ from famsim.metrics.loop import (coupled_stable, desired_admittance, emulated_ad
                                  passive, passive_up_to, smallest_damping)
 from famsim.model.parameters import fam_vector
 from famsim.physics import fam
-from famsim.sim.inputs import pressure_at
+from famsim.sim import compiled
+from famsim.sim.inputs import excitation, force_at, pressure_at
 
 # The shortest record the estimate allows: 1 s lead-in, then 1 Hz lines over 3 periods (one
 # settles, two are averaged); 40 Hz is above every transparency band here.
@@ -250,6 +251,10 @@ def test_frf_end_to_end_writes_csv_summary_and_figures(tmp_path, capsys):
      "--amplitude: 100000: the excitation drives the piston into the end stops"),
     (["--amplitude", "1.5e5", "--excitation", "chirp"], "--amplitude: 150000: the excitation slackens the FAM"),
     (["--set", "load.m=1,2"], "--set: load.m: famsim frf takes one value a key"),
+    (["--input", "force", "--amplitude", "0"], "--amplitude: 0: out of range for a clevis force; allowed: > 0"),
+    (["--input", "force", "--excitation", "chirp", "--amplitude", "20", "--set", "cylinder.stroke=0.03",
+      "--set", "sim.timestep=1e-4"], "--amplitude: 20: the excitation drives the piston into the end stops"),
+    (["--input", "force", "--excitation", "chirp", "--amplitude", "50"], "--amplitude: 50: the excitation slackens"),
 ])
 def test_bad_frf_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, args, message):
     scene = tmp_path / "s.yaml"
@@ -271,3 +276,63 @@ def test_a_scene_excitation_is_used_as_written(tmp_path):
     assert plain.pressure.type == "multisine" and plain.sim.duration == pytest.approx(1.0 + 5 / 0.5)
     assert where == ("s.yaml", "cases[0].pressure.amplitude")
     assert dataclasses.replace(excited, pressure=scene.cases[0].pressure, sim=scene.cases[0].sim) == scene.cases[0]
+
+
+# ----------------------------------------------------------------------------- clevis-force input
+
+
+def test_a_force_input_holds_the_pressure_and_shapes_the_clevis_force_like_the_excitation():
+    cfg = PressureConfig(type="steps", value=2e5, amplitude=1e4, f1_hz=1.0, f2_hz=40.0, lead_in=1.0,
+                         input="force", force_amplitude=7.0)
+    assert pressure_at(cfg, 0.5) == pytest.approx(1e5)  # the same raised-cosine lead-in
+    for t in (1.0, 1.2345, 3.9):
+        assert pressure_at(cfg, t) == 2e5  # then held
+        assert force_at(cfg, t) == 7.0 * excitation(cfg, t - 1.0)
+    assert force_at(cfg, 0.999) == 0.0
+    assert force_at(dataclasses.replace(cfg, input="pressure"), 2.0) == 0.0
+    c = with_overrides(case(), pressure={"type": "steps", "input": "force"})
+    assert compiled.supports(case()) and not compiled.supports(c)  # the Python loop writes the force
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"type": "step"}, "cases[0].pressure.input: force needs an excitation pressure.type (chirp, multisine, "
+                       "steps), not step"),
+    ({"force_amplitude": 0.0}, "cases[0].pressure.force_amplitude"),
+])
+def test_a_bad_force_input_in_a_scene_is_one_line_and_exit_2(tmp_path, capsys, change, message):
+    pressure = {"type": "multisine", "input": "force", **change}
+    scene = tmp_path / "s.yaml"
+    scene.write_text(json.dumps({"cases": [{"name": "a", "pressure": pressure}]}))
+    rc = main(["run", str(scene), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture(scope="module")
+def force_frf(table1):
+    """m5_z1 under pi_ff, the pressure held and a 10 N multisine on the clevis (and the twin's mass)."""
+    c = with_overrides(table1.case("m5_z1"), controller={"type": "pi_ff"})
+    excited, where = excited_case(c, dataclasses.replace(SHORT, input="force"), "t", "m5_z1")
+    assert excited.pressure.force_input and excited.pressure.force_amplitude == 10.0
+    return run_case(excited, where)
+
+
+def test_force_input_ideal_plant_matches_the_analytic_admittances(force_frf):
+    r = force_frf
+    keep = r.desired.coherence > 0.99
+    assert keep.sum() >= 35  # of the 40 lines
+    f = r.desired.f[keep]
+    db, deg = est.db_deg(r.desired.h[keep] / desired_admittance(r.case, f))  # X / (F_FAM + F_e)
+    assert np.max(np.abs(db)) < 0.2 and np.max(np.abs(deg)) < 2.0
+
+
+def test_force_input_rig_agrees_with_the_linear_loop_model_within_1_db_below_its_transparency_band(force_frf):
+    r = force_frf
+    f_t = r.summary["transparency_hz"]
+    assert 15.0 < f_t < 40.0  # pi_ff's band, as under the pressure input
+    below = (r.desired.f <= f_t) & r.emulated.adequate
+    assert below.sum() >= 15
+    db, _ = est.db_deg(r.emulated.h[below] / r.emulated_lin[below])
+    assert np.max(np.abs(db)) < 1.0
+    assert r.summary["excitation"]["input"] == "force" and r.summary["excitation"]["amplitude_unit"] == "N"

@@ -5,7 +5,7 @@
 ``famsim view [SCENE] [--case NAME] [--controller ...] [--host 127.0.0.1] [--port 8080] [--replay FILE]``
 ``famsim characterize SCENE [--case NAME] [--out DIR]``
 ``famsim frf SCENE [--case NAME] [--controller pi|pi_ff] [--set KEY=VALUE] [--band F1:F2]
-[--excitation chirp|multisine|steps] [--amplitude PA] [--out DIR]``
+[--excitation chirp|multisine|steps] [--input pressure|force] [--amplitude PA|N] [--out DIR]``
 ``famsim compare SCENE --data SPEC|CSV [--data ...] [--case NAME] [--closed] [--out DIR]``
 ``famsim fit SCENE --data SPEC|CSV [--data ...] --fit KEY[=LO:HI][,KEY...] [--holdout SPEC|CSV]
 [--case NAME] [--workers N] [--max-iter N] [--out DIR]``
@@ -289,7 +289,7 @@ def cmd_frf(args: argparse.Namespace) -> int:
     if args.controller:
         sets["controller.type"] = [args.controller]
     opts = FrfOptions(band=parse_band(args.band) if args.band else None, excitation=args.excitation,
-                      amplitude=args.amplitude, duration=sets.get("sim.duration", [None])[0])
+                      amplitude=args.amplitude, input=args.input, duration=sets.get("sim.duration", [None])[0])
     runs = frf_runs(scene, args.case, sets, opts)
     out = Path(args.out) if args.out else default_out(f"{scene.name}_frf", args.case, args.controller)
     print(f"famsim: frf {scene.name} ({len(runs)} case{'s' * (len(runs) != 1)}) -> {out}/")
@@ -420,7 +420,10 @@ def main(argv: list[str] | None = None) -> int:
                      help="a dotted scene key and one value, e.g. sensors.filter_hz=60 (repeatable)")
     frf.add_argument("--band", metavar="F1:F2", help="band in Hz; F1 is also the resolution (default 0.5:50)")
     frf.add_argument("--excitation", choices=EXCITATIONS, help="FAM pressure excitation (default multisine)")
-    frf.add_argument("--amplitude", type=float, metavar="PA", help="peak about pressure.value (default 20000)")
+    frf.add_argument("--input", choices=("pressure", "force"),
+                     help="excite the FAM pressure (default) or, the pressure held, a force on the clevis")
+    frf.add_argument("--amplitude", type=float, metavar="PA|N",
+                     help="peak about pressure.value (default 20000 Pa), or of the clevis force (default 10 N)")
     frf.add_argument("--out", help="output folder (default: runs/<scene name>_frf/)")
     frf.set_defaults(func=cmd_frf)
     cmp = sub.add_parser("compare", help="replay recordings of the rig through a scene; overlay and score them")

@@ -12,6 +12,11 @@ the response settle; the others are averaged. From the record:
   estimate is written beside it (``cell_*`` columns);
 - the linear predictions (:mod:`famsim.metrics.loop`), and the transparency bands of both.
 
+With ``--input force`` (``pressure.input: force``) the pressure is held at ``pressure.value``
+and the excitation is an external force F_e at the FAM end of the load (the rig's clevis, so
+the load cell reads it, and the twin's mass): F in both admittances is then the FAM force plus
+F_e, the force through the load-cell path, and F_e is the reference.
+
 Outputs go to a temporary sibling folder renamed onto ``out`` only when every case has finished.
 """
 
@@ -41,10 +46,12 @@ from famsim.metrics.loop import (OperatingPoint, desired_admittance, desired_exc
 from famsim.metrics.summary import json_safe, load_title  # noqa: E402
 from famsim.model.build import is_limb  # noqa: E402
 from famsim.model.checks import check_case  # noqa: E402
+from famsim.sim.inputs import force_at  # noqa: E402
 from famsim.sim.simulation import Simulation  # noqa: E402
 
 DEFAULT_BAND = (0.5, 50.0)  # Hz
 DEFAULT_AMPLITUDE = 20e3  # Pa peak, about a 30 psi operating point: +-1 mm of x for Table 1
+DEFAULT_FORCE = 10.0  # N peak of a clevis force: about +-1 mm of x for Table 1 (1 / (k + k_F))
 PERIODS = 5  # periods of 1/f1 after the lead-in: one to settle, four averaged
 MIN_PERIODS = 3  # one to settle, two to average (coherence needs more than one)
 DESIRED_COHERENCE = 0.99  # lines where the desired estimate is checked against the analytic one
@@ -56,7 +63,8 @@ class FrfOptions:
 
     band: tuple[float, float] | None = None
     excitation: str | None = None
-    amplitude: float | None = None
+    amplitude: float | None = None  # Pa, or N with a force input
+    input: str | None = None  # pressure | force; None: the case's own
     duration: float | None = None  # the whole record, s; None: the case's own if its pressure is
     # an excitation, else lead-in + PERIODS / f1
 
@@ -87,10 +95,17 @@ def excited_case(case: CaseConfig, opts: FrfOptions, source: str,
     if opts.band and f2 >= 0.5 * rate:
         raise SceneError(*band_src, f"{f2:g} Hz is not below the Nyquist frequency {0.5 * rate:g} Hz "
                          f"of the {rate:g} Hz control rate")
-    amplitude = opts.amplitude if opts.amplitude is not None else (p.amplitude if own else DEFAULT_AMPLITUDE)
-    if opts.amplitude is not None and not 0.0 < amplitude < p.value:
-        raise SceneError("--amplitude", f"{amplitude:g}", f"out of range; allowed: > 0 and < "
-                         f"pressure.value ({p.value:g} Pa)")
+    force = (opts.input or p.input) == "force"
+    if force:
+        amplitude = opts.amplitude if opts.amplitude is not None else (p.force_amplitude if own else DEFAULT_FORCE)
+        if opts.amplitude is not None and not 0.0 < amplitude <= 1e4:
+            raise SceneError("--amplitude", f"{amplitude:g}", "out of range for a clevis force; allowed: "
+                             "> 0 and <= 10000 N")
+    else:
+        amplitude = opts.amplitude if opts.amplitude is not None else (p.amplitude if own else DEFAULT_AMPLITUDE)
+        if opts.amplitude is not None and not 0.0 < amplitude < p.value:
+            raise SceneError("--amplitude", f"{amplitude:g}", f"out of range; allowed: > 0 and < "
+                             f"pressure.value ({p.value:g} Pa)")
     period = max(2, round(rate / f1))  # whole ticks a period: every period samples alike
     f1 = rate / period
     start = p.t0 + p.lead_in
@@ -104,16 +119,17 @@ def excited_case(case: CaseConfig, opts: FrfOptions, source: str,
                          f"record after the lead-in) = {need:.3g} Hz: it must hold {MIN_PERIODS} "
                          "periods of 1/F1 (one to settle, two to average); raise F1 or lengthen "
                          "sim.duration")
-    out = with_overrides(case, pressure={"type": opts.excitation or (p.type if own else "multisine"),
-                                         "f1_hz": f1, "f2_hz": f2, "amplitude": amplitude},
-                         sim={"duration": duration})
+    excite = {"type": opts.excitation or (p.type if own else "multisine"), "f1_hz": f1, "f2_hz": f2}
+    excite.update({"input": "force", "force_amplitude": amplitude} if force
+                  else {"input": "pressure", "amplitude": amplitude})
+    out = with_overrides(case, pressure=excite, sim={"duration": duration})
     check_case(out, source, key)
     op = operating_point(out)
     if not op.lifts:
         raise SceneError(source, f"{key}.load.m", f"the FAM cannot lift {case.load.m:g} kg at "
                          f"pressure.value = {p.value:g} Pa: there is no operating point")
     amp_src = (("--amplitude", f"{amplitude:g}") if opts.amplitude is not None
-               else (source, f"{key}.pressure.amplitude"))
+               else (source, f"{key}.pressure.{'force_amplitude' if force else 'amplitude'}"))
     _check_excursion(out, op, amp_src)
     return out, amp_src
 
@@ -165,12 +181,17 @@ def _run(case: CaseConfig, amp_src: tuple[str, str]):
     try:
         rec = Simulation(case).run()
     except DivergenceError as exc:
-        raise DivergenceError(f"{exc}; under a {case.pressure.amplitude:g} Pa {case.pressure.type} "
+        raise DivergenceError(f"{exc}; under a {_amplitude(case)} {case.pressure.type} "
                               "excitation (a smaller amplitude keeps the response small)") from None
     if rec.hit_end_stop:
         raise SceneError(*amp_src, f"the excitation drives the piston into the end stops "
                          f"(+-{500 * case.cylinder.stroke:.1f} mm); lower the amplitude")
     return rec
+
+
+def _amplitude(case: CaseConfig) -> str:
+    p = case.pressure
+    return f"{p.force_amplitude:g} N clevis-force" if p.force_input else f"{p.amplitude:g} Pa"
 
 
 def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -> CaseFrf:
@@ -189,9 +210,13 @@ def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -
                          "lower the amplitude")
     band = (p.f1_hz, p.f2_hz)
     args = (rate, period, band)
-    desired = est.admittance(pressure[use], est.felt_force(case, pressure, x_des)[use], x_des[use], *args)
-    emulated = est.admittance(pressure[use], est.felt_force(case, pressure, x_act)[use], x_act[use], *args)
-    cell = est.admittance(pressure[use], rec["F_cell"][use], x_act[use], *args)
+    ref, felt_des, felt_act = pressure, est.felt_force(case, pressure, x_des), est.felt_force(case, pressure, x_act)
+    if p.force_input:  # F_e the reference; the force through the load-cell path, FAM + F_e
+        ref = np.array([force_at(p, k / rate) for k in range(len(pressure))])
+        felt_des, felt_act = felt_des + est.applied_force(case, ref), felt_act + est.applied_force(case, ref)
+    desired = est.admittance(ref[use], felt_des[use], x_des[use], *args)
+    emulated = est.admittance(ref[use], felt_act[use], x_act[use], *args)
+    cell = est.admittance(ref[use], rec["F_cell"][use], x_act[use], *args)
     f = desired.f
     y_des, y_emu = desired_admittance(case, f), emulated_admittance(case, f, op)
     valid = desired.adequate & emulated.adequate
@@ -208,7 +233,9 @@ def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -
         "load": {"m": load.m, "k": load.k, "zeta": load.zeta, "c": load.c},
         "controller": dataclasses.asdict(case.controller),
         "sensors": dataclasses.asdict(case.sensors),
-        "excitation": {"type": p.type, "value": p.value, "amplitude": p.amplitude, "f1_hz": p.f1_hz,
+        "excitation": {"type": p.type, "input": p.input, "value": p.value,
+                       "amplitude": p.force_amplitude if p.force_input else p.amplitude,
+                       "amplitude_unit": "N" if p.force_input else "Pa", "f1_hz": p.f1_hz,
                        "f2_hz": p.f2_hz, "lead_in": p.lead_in, "periods_averaged": n_avg,
                        "duration": case.sim.duration},
         "operating_point": {"x_m": op.x, "force_n": op.force, "k_fam": op.k_fam},
@@ -355,8 +382,9 @@ def bode_figure(results: list[CaseFrf], path: Path, title: str | None = None) ->
                       f"{_hz(r.summary['transparency_hz_linear'])})" for r in results)
     a_coh.set_title(f"transparency band, ±{est.TOL_DB:g} dB and ±{est.TOL_DEG:g}° (estimate --, linear model ··): "
                     f"{bands}", fontsize=9)
+    what = "clevis-force" if first.case.pressure.force_input else "pressure"
     fig.suptitle(title or f"{load_title(first.case)}: admittance the FAM feels, "
-                 f"{first.case.pressure.type} excitation", fontsize=10)
+                 f"{first.case.pressure.type} {what} excitation", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -392,7 +392,11 @@ class PressureConfig:
     of peak ``amplitude``, periodic in 1/``f1_hz``, with content from ``f1_hz`` to ``f2_hz``: a
     logarithmic sweep, equal tones at every multiple of ``f1_hz`` with phases drawn from
     ``seed``, or +-amplitude steps of a maximum-length sequence (the same power at every
-    multiple of ``f1_hz``; at least 2.5 steps per period of ``f2_hz``; ``seed`` picks its start)."""
+    multiple of ``f1_hz``; at least 2.5 steps per period of ``f2_hz``; ``seed`` picks its start).
+
+    ``input: force`` (an excitation only) holds the pressure at ``value`` after the lead-in and
+    applies the excitation instead as an external force of peak ``force_amplitude`` at the FAM
+    end of the load, the rig's clevis and the twin's mass alike (a pure test of the emulator)."""
 
     type: Literal["step", "ramp", "sine", "profile", "chirp", "multisine", "steps"] = "step"
     value: float = num(206840.0, 0.0, 1e6, doc="Pa (30 psi)")
@@ -405,10 +409,18 @@ class PressureConfig:
     f2_hz: float = num(50.0, 0.0, 1e4, lo_open=True, doc="excitations: highest frequency, Hz")
     lead_in: float = num(1.0, 0.0, 1e4, lo_open=True, doc="excitations: s to ramp up to value")
     seed: int = num(0, 0, 2**63 - 1, doc="multisine phases, start of the steps sequence")
+    input: Literal["pressure", "force"] = "pressure"
+    force_amplitude: float = num(10.0, 0.0, 1e4, lo_open=True,
+                                 doc="input force: N (peak) of the excitation force at the clevis")
 
     @property
     def excitation(self) -> bool:
         return self.type in EXCITATIONS
+
+    @property
+    def force_input(self) -> bool:
+        """The excitation is an external force at the FAM end of the load (pressure held)."""
+        return self.input == "force"
 
 
 EXCITATIONS = ("chirp", "multisine", "steps")
@@ -661,6 +673,9 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
             load_profile(case.pressure.file)
         except (OSError, ValueError) as exc:
             raise SceneError(source, f"{key}.pressure.file", str(exc)) from None
+    if case.pressure.force_input and not case.pressure.excitation:
+        raise SceneError(source, f"{key}.pressure.input", f"force needs an excitation pressure.type "
+                         f"({', '.join(EXCITATIONS)}), not {case.pressure.type}")
     if case.pressure.excitation:
         _validate_excitation(case, source, f"{key}.pressure")
     if cyl.rod >= cyl.bore:
@@ -692,7 +707,7 @@ def _validate_excitation(case: CaseConfig, source: str, key: str) -> None:
     if p.f2_hz >= nyquist:
         raise SceneError(source, f"{key}.f2_hz", f"{p.f2_hz:g} Hz is not below the Nyquist frequency "
                          f"{nyquist:g} Hz of the {case.controller.rate_hz:g} Hz control rate")
-    if not 0.0 < p.amplitude < p.value:
+    if not p.force_input and not 0.0 < p.amplitude < p.value:
         raise SceneError(source, f"{key}.amplitude", f"{p.amplitude:g} Pa is out of range; allowed: > 0 "
                          f"and < value ({p.value:g} Pa)")
 

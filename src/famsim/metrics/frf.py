@@ -1,6 +1,7 @@
 """Frequency responses estimated from a recorded run (docs/model.md §9.1). Reads arrays only.
 
-The admittance X/F is estimated with the excitation pressure P as the reference signal:
+The admittance X/F is estimated with the excitation (the pressure P, or the external clevis
+force F_e of ``pressure.input: force``: P below stands for either) as the reference signal:
 ``H = H1(P -> X) / H1(P -> F) = S_PX / S_PF`` (Welch cross-spectra, scipy.signal). The FAM force
 is not an exogenous input (it depends on x through the FAM's stiffness), so the plain
 ``S_FX / S_FF`` would be biased by anything that moves x without passing through F; referencing
@@ -42,6 +43,13 @@ def felt_force(case: CaseConfig, pressure: np.ndarray, x: np.ndarray,
     now = np.array([fam.fam_force(p, xi / l0, prm) for p, xi in zip(pressure, x, strict=True)])
     before = np.array([fam.fam_force(p, xi / l0, prm) for p, xi in zip(previous, x, strict=True)])
     return w * now + (1.0 - w) * before
+
+
+def applied_force(case: CaseConfig, force: np.ndarray) -> np.ndarray:
+    """An external force held per tick (``pressure.input: force``) as the dynamics feel it at
+    each tick: ``w F_k + (1 - w) F_(k-1)``, the blend of :func:`felt_force` for the same reason."""
+    w = 0.5 * (1.0 + case.sim.timestep * case.controller.rate_hz)
+    return w * force + (1.0 - w) * np.concatenate([force[:1], force[:-1]])
 
 
 def min_coherence(averages: int) -> float:

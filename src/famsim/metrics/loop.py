@@ -82,14 +82,17 @@ def operating_point(case: CaseConfig) -> OperatingPoint:
 
 def desired_excursion(case: CaseConfig, op: OperatingPoint) -> tuple[float, float]:
     """Least and greatest x (m) of the desired system's periodic response to the case's
-    excitation, from its linearization: X/P = g_P Y_des / (1 + k_F Y_des), g_P = dF/dP at x_op
-    (one period of the held excitation, by FFT)."""
+    excitation, from its linearization: X/P = g_P Y_des / (1 + k_F Y_des), g_P = dF/dP at x_op,
+    or, for a clevis force (``pressure.input: force``), X/F_e = Y_des / (1 + k_F Y_des) (one
+    period of the held excitation, by FFT)."""
     p, rate = case.pressure, case.controller.rate_hz
     n = round(rate / p.f1_hz)
-    u = p.amplitude * np.array([excitation(p, k / rate) for k in range(n)])
+    peak = p.force_amplitude if p.force_input else p.amplitude
+    u = peak * np.array([excitation(p, k / rate) for k in range(n)])
     f = np.fft.rfftfreq(n, 1.0 / rate)
     prm, eps, dp = fam_vector(case), op.x / case.fam.L0, 1e-3 * p.value
-    g_p = (fam.fam_force(p.value + dp, eps, prm) - fam.fam_force(p.value - dp, eps, prm)) / (2.0 * dp)
+    g_p = 1.0 if p.force_input else (
+        (fam.fam_force(p.value + dp, eps, prm) - fam.fam_force(p.value - dp, eps, prm)) / (2.0 * dp))
     load = case.load
     s = 2j * np.pi * f
     gain = g_p / (load.m * s**2 + load.c * s + load.k + op.k_fam)  # g_P Y / (1 + k_F Y)

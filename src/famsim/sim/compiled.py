@@ -60,9 +60,11 @@ def supports(case: CaseConfig) -> bool:
     """Whether the compiled loop runs this case: the built-in mass-spring-damper load (the exact-ZOH
     one of :class:`MassSpringDamper`) and a built-in controller (pi, pi_ff) under the pressure
     input, undelayed; limbs, tasks, plug-ins, external and replayed controllers and a command
-    delay are Python objects, so they keep the Python loop."""
+    delay are Python objects, so they keep the Python loop, as does an external clevis force
+    (``pressure.input: force``)."""
     return (case.load.type == "msd" and case.task.type == "none"
-            and case.controller.type in ("pi", "pi_ff") and case.controller.delay_s == 0.0)
+            and case.controller.type in ("pi", "pi_ff") and case.controller.delay_s == 0.0
+            and not case.pressure.force_input)
 
 
 # ----------------------------------------------------------------------------- C calls

@@ -1,4 +1,5 @@
-"""FAM pressure inputs P(t) (gauge, Pa)."""
+"""FAM pressure inputs P(t) (gauge, Pa), and the external clevis force F_e(t) (N) of
+``pressure.input: force``."""
 
 from __future__ import annotations
 
@@ -30,8 +31,19 @@ def pressure_at(cfg: PressureConfig, t: float) -> float:
     if cfg.excitation:
         if tau < cfg.lead_in:  # raised cosine: no step that would ring the coupled mode
             return cfg.value * 0.5 * (1.0 - math.cos(math.pi * tau / cfg.lead_in))
+        if cfg.force_input:  # the excitation is the clevis force: the pressure is held
+            return cfg.value
         return max(0.0, cfg.value + cfg.amplitude * excitation(cfg, tau - cfg.lead_in))
     return max(0.0, cfg.value + cfg.amplitude * math.sin(2.0 * math.pi * cfg.frequency_hz * tau))
+
+
+def force_at(cfg: PressureConfig, t: float) -> float:
+    """F_e(t), N, positive pulling like the FAM: with ``input: force``, 0 until the lead-in is
+    over, then the excitation of peak ``force_amplitude`` (:func:`excitation`); else 0."""
+    tau = t - cfg.t0 - cfg.lead_in
+    if not (cfg.force_input and cfg.excitation) or tau < 0.0:
+        return 0.0
+    return cfg.force_amplitude * excitation(cfg, tau)
 
 
 def excitation(cfg: PressureConfig, tau: float) -> float:

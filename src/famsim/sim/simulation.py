@@ -40,7 +40,7 @@ from famsim.physics import callbacks
 from famsim.records import COLUMNS, Record
 from famsim.sim import compiled as compiled_loop, recruitment
 from famsim.sim.control import PositionController, make_controller
-from famsim.sim.inputs import pressure_at
+from famsim.sim.inputs import force_at, pressure_at
 from famsim.sim.loads import Load, PluginTwin, emulated_load, plugin_load
 from famsim.sim.sensors import LoadCell, Lvdt, load_cell_tare
 from famsim.sim.task import JointTask
@@ -124,6 +124,12 @@ class Simulation:
         self.lvdt = Lvdt(s.lvdt_noise, rng, n)
         # The pressure input at every tick (the tick loop reads one a tick, with ``item``).
         self.pressure = np.array([pressure_at(case.pressure, k * self.dt) for k in range(n)])
+        # ``pressure.input: force``: F_e per tick, up on the rig's clevis and the twin's mass
+        # (xfrc_applied: no model element, so no MJCF default can reach it); the load cell reads it
+        self.force = None
+        if case.pressure.force_input:
+            self.force = np.array([force_at(case.pressure, k * self.dt) for k in range(n)])
+            self._clevis, self._mass = self.rig_model.body("clevis").id, self.direct_model.body("mass").id
         # Last: an external controller binds its port here (close() releases it).
         self.controller = make_controller(case, self.cyl, self.dt, key=f"{case.name}.controller.type")
         self._builtin = isinstance(self.controller, PositionController)
@@ -342,6 +348,8 @@ class Simulation:
             cmds = self.recruit.commands(f, self._qpos[i.qpos] / self.case.fam.L0)
             for a, mu in zip(i.fams, self._mu_of, strict=True):
                 self._ctrl[a] = cmds[mu]
+        if self.force is not None:
+            self.rig.xfrc_applied[self._clevis, 2] = self.force.item(self.tick)
         mujoco.mj_forward(self.rig_model, self.rig)
         raw = self._sensordata[i.force_sensor]
         if self._cell_gain:  # the load cell sees the acceleration Euler applies
@@ -392,6 +400,8 @@ class Simulation:
             cmds = self.recruit_direct.commands(f, x / self.case.fam.L0)
             for a, mu in zip(self._direct_fams, self._mu_of, strict=True):
                 ctrl[a] = cmds[mu]
+        if self.force is not None:
+            self.direct.xfrc_applied[self._mass, 2] = self.force.item(self.tick)
         if self.twin is None:
             mujoco.mj_step(self.direct_model, self.direct, self.substeps)
         else:
