@@ -58,7 +58,7 @@ def case_summary(case: CaseConfig, rec: Record) -> dict:
         "load": load_summary(case, final_value(rec["x_des"])),
         "controller": controller_summary(case),
         "cylinder_model": case.cylinder.model,
-        "pressure": asdict(case.pressure),
+        "pressure": pressure_summary(case),
         **input_metrics(case, rec),
         "emulation": emulation_metrics(t, rec["x_act"], rec["x_des"]),
         # How far the piston lags the emulated load it is told to follow (position loop alone).
@@ -90,6 +90,14 @@ def task_summary(case: CaseConfig, rec: Record) -> dict:
                        "mean_active_mus": float(np.mean(rec.active_mus))}
     if rec.energy is not None:
         out["energy"] = rec.energy
+    return out
+
+
+def pressure_summary(case: CaseConfig) -> dict:
+    """The pressure input's fields; ``input`` and ``force_amplitude`` only for a clevis force."""
+    out = asdict(case.pressure)
+    if not case.pressure.force_input:
+        del out["input"], out["force_amplitude"]
     return out
 
 
