@@ -298,11 +298,14 @@ def test_a_force_input_holds_the_pressure_and_shapes_the_clevis_force_like_the_e
     ({"type": "step"}, "cases[0].pressure.input: force needs an excitation pressure.type (chirp, multisine, "
                        "steps), not step"),
     ({"force_amplitude": 0.0}, "cases[0].pressure.force_amplitude"),
+    ({"load": {"type": "mjcf", "file": "mjcf/loads/arm_1dof.xml", "origin": "fam_origin",
+               "insertion": "fam_insertion"}}, "cases[0].pressure.input: force acts on the built-in mass-spring-damper"),
 ])
 def test_a_bad_force_input_in_a_scene_is_one_line_and_exit_2(tmp_path, capsys, change, message):
+    load = change.pop("load", {})
     pressure = {"type": "multisine", "input": "force", **change}
     scene = tmp_path / "s.yaml"
-    scene.write_text(json.dumps({"cases": [{"name": "a", "pressure": pressure}]}))
+    scene.write_text(json.dumps({"cases": [{"name": "a", "pressure": pressure, **({"load": load} if load else {})}]}))
     rc = main(["run", str(scene), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and message in err, err

@@ -676,6 +676,9 @@ def validate_case(case: CaseConfig, source: str = "<config>", key: str = "case")
     if case.pressure.force_input and not case.pressure.excitation:
         raise SceneError(source, f"{key}.pressure.input", f"force needs an excitation pressure.type "
                          f"({', '.join(EXCITATIONS)}), not {case.pressure.type}")
+    if case.pressure.force_input and (case.load.type != "msd" or case.task.type != "none"):
+        raise SceneError(source, f"{key}.pressure.input", "force acts on the built-in mass-spring-damper "
+                         "load (load.type msd) without a task")
     if case.pressure.excitation:
         _validate_excitation(case, source, f"{key}.pressure")
     if cyl.rod >= cyl.bore:
