@@ -68,9 +68,9 @@ def supports(case: CaseConfig) -> bool:
     of :class:`MassSpringDamper` or a limb, :class:`MjcfLoad`), a built-in controller (pi, pi_ff),
     undelayed, under the pressure input or a task with a built-in recruitment (all, orderly);
     plug-ins, external and replayed controllers and a command delay are Python objects, so they
-    keep the Python loop."""
+    keep the Python loop, as does an external clevis force (``pressure.input: force``)."""
     return (case.load.type in ("msd", "mjcf") and case.controller.type in ("pi", "pi_ff")
-            and case.controller.delay_s == 0.0
+            and case.controller.delay_s == 0.0 and not case.pressure.force_input
             and (case.task.type == "none" or case.bundle.recruitment in ("all", "orderly")))
 
 
