@@ -1,8 +1,9 @@
 """Figures of recorded runs (matplotlib, headless). Reads recorded arrays only.
 
-Layouts are fixed fractions of the figure rather than ``tight_layout`` (which measured every tick
-label of a 3 x 3 overview twice: half its drawing time), and a trace longer than a figure has
-pixels is drawn from its envelope (:func:`thin`), so that a long run's figure costs no more time
+Figures are plain :class:`~matplotlib.figure.Figure` objects, drawn by Agg when saved, with no
+pyplot figure manager to create and close; layouts are fixed fractions of the figure rather than
+``tight_layout`` (which measured every tick label of a 3 x 3 overview twice: half its drawing
+time), and a trace longer than a figure has pixels is drawn from its envelope (:func:`thin`), so that a long run's figure costs no more time
 or memory than a short one's and looks the same.
 """
 
@@ -13,15 +14,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
-
-from famsim.records import Record  # noqa: E402
+from famsim.records import Record
 
 # Line styles of MUs 1, 2, 3, ...: wide to thin, so that a line drawn over another leaves it seen
 _MU_STYLES = (dict(lw=3.2, ls="-", alpha=0.55), dict(lw=2.0, ls="--"), dict(lw=1.2, ls=":"),
@@ -30,7 +27,7 @@ _MU_STYLES = (dict(lw=3.2, ls="-", alpha=0.55), dict(lw=2.0, ls="--"), dict(lw=1
 _DES = dict(color="0.15", lw=1.6, label="desired (direct coupling)")
 _ACT = dict(color="tab:red", lw=1.2, ls="--", label="actual (emulated, piston)")
 _REF = dict(color="tab:blue", lw=0.8, alpha=0.7, label="x_ref (emulated load)")
-_ERR_LABEL = "x_act \u2212 x_des (mm)"
+_ERR_LABEL = "x_act \u2212 x_des"
 
 
 def _settled(t: np.ndarray, x: np.ndarray) -> float | None:
@@ -106,8 +103,8 @@ def _position_axes(ax, tr: Trace) -> None:
 def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
     """Desired vs. actual position (as the seed's Fig. 4-6), with the error below; the legend
     above the traces, the time axis fitted to the response."""
-    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True,
-                                     gridspec_kw={"height_ratios": [3, 1]})
+    fig = Figure(figsize=(7, 5.4))
+    ax, ax_err = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     fig.subplots_adjust(left=0.11, right=0.97, top=0.87, bottom=0.1, hspace=0.08)
     _position_axes(ax, trace(rec, title, nrmse))
     ax.plot(*thin(rec["t"], 1e3 * rec["x_ref"]), **_REF)
@@ -116,11 +113,11 @@ def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
     ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False)
     ax.set_xlabel("")
     ax_err.plot(*thin(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"])), color="tab:red", lw=1.0)
-    ax_err.set_ylabel(_ERR_LABEL)
+    ax_err.set_ylabel("error (mm)")  # the axis is too short for the whole name: it goes inside
+    ax_err.text(0.995, 0.92, _ERR_LABEL, transform=ax_err.transAxes, ha="right", va="top", fontsize=8)
     ax_err.set_xlabel("t (s)")
     ax_err.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def overview_figure(items: Sequence[Trace], scene: str, path: Path) -> None:
@@ -130,7 +127,8 @@ def overview_figure(items: Sequence[Trace], scene: str, path: Path) -> None:
     cols = min(3, n)
     rows = math.ceil(n / cols)
     height = 3.0 * rows + 0.5
-    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, height), squeeze=False)
+    fig = Figure(figsize=(4.4 * cols, height))
+    axes = fig.subplots(rows, cols, squeeze=False)
     # fixed margins in inches: title and legend above, axis labels left and below
     fig.subplots_adjust(left=0.75 / (4.4 * cols), right=1 - 0.15 / (4.4 * cols), top=1 - 1.05 / height,
                         bottom=0.5 / height, wspace=0.3, hspace=0.62 * rows / max(rows, 1))
@@ -143,14 +141,14 @@ def overview_figure(items: Sequence[Trace], scene: str, path: Path) -> None:
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0 - 0.35 / height),
                ncol=2, fontsize=8, frameon=False)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def bundle_figure(rec: Record, title: str, energy: dict | None, path: Path) -> None:
     """A bundle's motor units: their pressures, how many are recruited, and where the energy went."""
     t = rec["t"]
     rows = 3 if energy else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(7, 2.4 * rows + 0.6))
+    fig = Figure(figsize=(7, 2.4 * rows + 0.6))
+    axes = fig.subplots(rows, 1)
     ax = axes[0]
     n_mu = rec.mu_pressure.shape[1]
     for j in range(n_mu):  # MUs often share a pressure (all at once, or 0 unrecruited): a style each
@@ -183,4 +181,3 @@ def bundle_figure(rec: Record, title: str, energy: dict | None, path: Path) -> N
                      fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
