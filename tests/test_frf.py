@@ -189,13 +189,13 @@ def test_linear_model_holds_the_static_load_exactly_and_its_stability_limit_is_c
 
 
 def test_zwidth_boundary_agrees_with_time_domain_runs_on_each_side():
-    """Probes at 0.6 and 1.6 times the linear model's least stable damping: 10 on the unstable
-    side, 8 on the stable one. The seal's stiction, which the linear model leaves out, keeps the
+    """Probes at 0.6 and 1.6 times the linear model's least stable damping: 12 on the unstable
+    side, 10 on the stable one. The seal's stiction, which the linear model leaves out, keeps the
     lightest load (m = 2 kg) in a small stick-slip ring just above the boundary (decay 0.95-0.98
     at 1.6x and 2x, pi and pi_ff with a 20 Hz filter), which the probe cannot tell from a loop
     that does not decay: those two stable-side probes are left out."""
-    points = [("pi", None, m, k) for m, k in ((2, 125), (5, 125), (5, 2000), (10, 500), (7, 175))]
-    points += [("pi_ff", 20.0, m, k) for m, k in ((2, 125), (5, 125), (5, 2000), (10, 500))]
+    points = [("pi", None, m, k) for m, k in ((2, 125), (5, 125), (5, 2000), (10, 500), (7, 175), (7, 500))]
+    points += [("pi_ff", 20.0, m, k) for m, k in ((2, 125), (5, 125), (5, 2000), (10, 500), (10, 125))]
     points += [("pi", 40.0, 5, 125)]
     cases, expect = [], []
     for ctrl, filt, m, k in points:
@@ -208,6 +208,7 @@ def test_zwidth_boundary_agrees_with_time_domain_runs_on_each_side():
                 continue
             cases.append(with_damping(base, factor * c_crit))
             expect.append(((ctrl, filt, m, k, factor), stable))
+    assert sum(stable for _, stable in expect) == 10 and sum(not stable for _, stable in expect) == 12
     got = probe_all(cases, workers=2)
     wrong = [(where, p) for (where, stable), p in zip(expect, got, strict=True) if p.stable != stable]
     assert not wrong, wrong
