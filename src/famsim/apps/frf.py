@@ -50,7 +50,10 @@ from famsim.sim.inputs import force_at  # noqa: E402
 from famsim.sim.simulation import Simulation  # noqa: E402
 
 DEFAULT_BAND = (0.5, 50.0)  # Hz
-DEFAULT_AMPLITUDE = 20e3  # Pa peak, about a 30 psi operating point: +-1 mm of x for Table 1
+# Pa peak about a 30 psi operating point: +-4 mm of x for Table 1, enough to keep the seals sliding
+# at the lowest line (at 20 kPa their dry friction broke the band at 0.5 Hz on 3 of the 9 loads);
+# less where its motion would come within half way of the rope or the end stops (_default_scale)
+DEFAULT_AMPLITUDE = 80e3
 DEFAULT_FORCE = 10.0  # N peak of a clevis force: about +-1 mm of x for Table 1 (1 / (k + k_F))
 PERIODS = 5  # periods of 1/f1 after the lead-in: one to settle, four averaged
 MIN_PERIODS = 3  # one to settle, two to average (coherence needs more than one)
@@ -128,10 +131,22 @@ def excited_case(case: CaseConfig, opts: FrfOptions, source: str,
     if not op.lifts:
         raise SceneError(source, f"{key}.load.m", f"the FAM cannot lift {case.load.m:g} kg at "
                          f"pressure.value = {p.value:g} Pa: there is no operating point")
+    if not own and not force and opts.amplitude is None:  # famsim's default: as large as is safe
+        out = with_overrides(out, pressure={"amplitude": amplitude * _default_scale(out, op)})
     amp_src = (("--amplitude", f"{amplitude:g}") if opts.amplitude is not None
                else (source, f"{key}.pressure.{'force_amplitude' if force else 'amplitude'}"))
     _check_excursion(out, op, amp_src)
     return out, amp_src
+
+
+def _default_scale(case: CaseConfig, op: OperatingPoint) -> float:
+    """The factor (<= 1) on the default amplitude that keeps its desired motion (linear in the
+    amplitude) within half the way from the operating point down to the rope at x = 0 and up to
+    the end stop: a light load or a narrow band (a few large lines) gets less than DEFAULT_AMPLITUDE."""
+    lo, hi = desired_excursion(case, op)
+    half = 0.5 * case.cylinder.stroke - 1e-4
+    down, up = op.x - lo, hi - op.x
+    return min(1.0, 0.5 * op.x / down if down > 0 else 1.0, 0.5 * (half - op.x) / up if up > 0 else 1.0)
 
 
 def frf_runs(scene: Scene, case: str | None, sets: dict[str, list],
