@@ -10,16 +10,17 @@ import re
 
 import numpy as np
 import pytest
+import yaml
 
 from conftest import case
 from famsim.apps.cli import main
-from famsim.apps.frf import FrfOptions, excited_case, run_case
+from famsim.apps.frf import DEFAULT_AMPLITUDE, FrfOptions, excited_case, run_case
 from famsim.apps.zwidth import probe_all, with_damping
 from famsim.config.scene import PressureConfig, parse_scene, with_overrides
 from famsim.errors import SceneError
 from famsim.metrics import frf as est
-from famsim.metrics.loop import (coupled_stable, desired_admittance, emulated_admittance, operating_point,
-                                 passive, passive_up_to, smallest_damping)
+from famsim.metrics.loop import (coupled_stable, desired_admittance, desired_excursion, emulated_admittance,
+                                 operating_point, passive, passive_up_to, smallest_damping)
 from famsim.model.parameters import fam_vector
 from famsim.physics import fam
 from famsim.sim import compiled
@@ -224,6 +225,24 @@ defaults:
 cases:
   - {name: m5_z1, load: {m: 5.0, k: 125.0, zeta: 1.0}}
 """
+
+
+def test_the_default_amplitude_is_as_large_as_is_safe():
+    """famsim's default excitation (no --amplitude, no excitation in the scene) is DEFAULT_AMPLITUDE
+    where its linearized motion stays within half way of the rope (Table 1's multisine), and scaled
+    down to exactly half way where it would not (a 2-30 Hz chirp on m5_z1 concentrates it); an
+    amplitude the user gives is never changed, only refused."""
+    scene = parse_scene(yaml.safe_load(SCENE), "s.yaml")
+    wide, _ = excited_case(scene.cases[0], FrfOptions(), "s.yaml", "cases[0]")
+    assert wide.pressure.amplitude == DEFAULT_AMPLITUDE
+    narrow, _ = excited_case(scene.cases[0], FrfOptions(band=(2.0, 30.0), excitation="chirp"), "s.yaml", "cases[0]")
+    op = operating_point(narrow)
+    lo, _ = desired_excursion(narrow, op)
+    assert narrow.pressure.amplitude < 0.5 * DEFAULT_AMPLITUDE
+    assert lo == pytest.approx(0.5 * op.x, rel=1e-9)
+    with pytest.raises(SceneError, match="slackens the FAM"):
+        excited_case(scene.cases[0], FrfOptions(band=(2.0, 30.0), excitation="chirp", amplitude=DEFAULT_AMPLITUDE),
+                     "s.yaml", "cases[0]")
 
 
 def test_frf_end_to_end_writes_csv_summary_and_figures(tmp_path, capsys):
