@@ -214,8 +214,8 @@ def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -
     p, rate = case.pressure, case.controller.rate_hz
     op = operating_point(case)
     rec = _run(case, amp_src)
-    period = round(rate / p.f1_hz)
-    start = round((p.t0 + p.lead_in) * rate) + period  # after the lead-in and one settling period
+    seg = est.segments(case)  # whole periods after the lead-in and one settling period
+    period, start, band = seg.period, seg.start, seg.band
     n_avg = (len(rec.data) - start) // period
     use = slice(start, start + n_avg * period)
     x_des, x_act, pressure = rec["x_des"], rec["x_act"], rec.pressure
@@ -223,7 +223,6 @@ def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -
     if low <= 0.0:
         raise SceneError(*amp_src, "the excitation slackens the FAM (x reaches 0, where it is a rope); "
                          "lower the amplitude")
-    band = (p.f1_hz, p.f2_hz)
     args = (rate, period, band)
     ref, felt_des, felt_act = pressure, est.felt_force(case, pressure, x_des), est.felt_force(case, pressure, x_act)
     if p.force_input:  # F_e the reference; the force through the load-cell path, FAM + F_e

@@ -11,12 +11,14 @@ no overlap), each excited line is free of leakage.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
 from famsim.config.scene import CaseConfig
+from famsim.model.build import is_limb
 from famsim.model.parameters import fam_vector
 from famsim.physics import fam
 
@@ -127,3 +129,35 @@ def transparency_band(f: np.ndarray, ratio: np.ndarray, valid: np.ndarray | None
     f_t, which = min(crossings)
     return float(f_t), which
 
+
+SINE_SEGMENT_S = 2.0  # s: a sine input is cut into whole cycles spanning at least this
+
+
+@dataclass(frozen=True)
+class Segments:
+    """How a record of this input is cut for the estimate: Welch segments of ``period`` ticks
+    from tick ``start`` on (after the lead-in and a settling period), lines in ``band`` (Hz)."""
+
+    period: int
+    start: int
+    band: tuple[float, float]
+
+
+def segments(case: CaseConfig) -> Segments | str:
+    """How ``case``'s pressure input is cut for an estimate (famsim frf and the view's Bode panel
+    alike), or why it cannot be."""
+    if is_limb(case) or case.bundle.mu_fams or case.task.type != "none":
+        return "for a mass-spring-damper load on the single FAM, without a task"
+    p, rate = case.pressure, case.controller.rate_hz
+    if p.excitation:
+        period = max(2, round(rate / p.f1_hz))
+        return Segments(period, round((p.t0 + p.lead_in) * rate) + period, (rate / period, p.f2_hz))
+    if p.type == "sine" and p.amplitude > 0.0:  # one line, at the sine's frequency
+        cycle = max(2, round(rate / p.frequency_hz))
+        # segments of whole cycles over SINE_SEGMENT_S at least: the sine's line well above the
+        # segment's first, into which the drift after the sine's start (a step of value) leaks
+        period = cycle * math.ceil(SINE_SEGMENT_S * rate / cycle)
+        line = rate / cycle
+        return Segments(period, round(p.t0 * rate) + period, (line, line))
+    return (f"needs a periodic pressure input (sine, chirp, multisine or steps); this one is "
+            f"{'a sine of no amplitude' if p.type == 'sine' else 'a ' + p.type}")

@@ -25,13 +25,11 @@ import numpy as np
 from famsim.config.scene import CaseConfig
 from famsim.metrics import frf as est
 from famsim.metrics.loop import desired_admittance, emulated_admittance, operating_point
-from famsim.model.build import is_limb
 from famsim.model.parameters import fam_vector
 
 RECORD_S = 24.0  # the record's longest span: 6 to 12 periods of the default 0.5 Hz excitation
-SINE_SEGMENT_S = 2.0
-MIN_AVERAGES = 2
-FELT_CHUNK = 200  # rows whose felt forces a live source computes at once while stepping  # periods averaged before anything is shown (coherence needs more than one)
+MIN_AVERAGES = 2  # periods averaged before anything is shown (coherence needs more than one)
+FELT_CHUNK = 200  # rows whose felt forces a live source computes at once while stepping
 _P, _X_DES, _X_ACT, _F_DES, _F_ACT = range(5)
 
 
@@ -82,35 +80,6 @@ class AdmittanceRecord:
 
 
 @dataclass(frozen=True)
-class Segments:
-    """How a record of this input is cut for the estimate: Welch segments of ``period`` ticks
-    from tick ``start`` on (after the lead-in and a settling period), lines in ``band`` (Hz)."""
-
-    period: int
-    start: int
-    band: tuple[float, float]
-
-
-def segments(case: CaseConfig) -> Segments | str:
-    """The segmenting of ``case``'s pressure input (as famsim frf's), or why there is none."""
-    if is_limb(case) or case.bundle.mu_fams or case.task.type != "none":
-        return "for a mass-spring-damper load on the single FAM, without a task"
-    p, rate = case.pressure, case.controller.rate_hz
-    if p.excitation:
-        period = max(2, round(rate / p.f1_hz))
-        return Segments(period, round((p.t0 + p.lead_in) * rate) + period, (rate / period, p.f2_hz))
-    if p.type == "sine" and p.amplitude > 0.0:  # one line, at the sine's frequency
-        cycle = max(2, round(rate / p.frequency_hz))
-        # segments of whole cycles over SINE_SEGMENT_S at least: the sine's line well above the
-        # segment's first, into which the drift after the sine's start (a step of value) leaks
-        period = cycle * math.ceil(SINE_SEGMENT_S * rate / cycle)
-        line = rate / cycle
-        return Segments(period, round(p.t0 * rate) + period, (line, line))
-    return (f"needs a periodic pressure input (sine, chirp, multisine or steps); this one is "
-            f"{'a sine of no amplitude' if p.type == 'sine' else 'a ' + p.type}")
-
-
-@dataclass(frozen=True)
 class BodeData:
     """What the panel shows: at the lines ``f``, the estimates (NaN where not good enough), the
     analytic desired admittance and the linear loop model's emulated one; and a status line."""
@@ -134,7 +103,7 @@ class BodeData:
 
 def estimate(record: AdmittanceRecord, case: CaseConfig) -> BodeData:
     """The panel's data from ``record`` of ``case`` (its present input and controller)."""
-    seg = segments(case)
+    seg = est.segments(case)
     if isinstance(seg, str):
         return BodeData(f"Bode: {seg}")
     rate, period = case.controller.rate_hz, seg.period
