@@ -1,8 +1,10 @@
 """Wall time of the main job, ``famsim run`` (Table 1: 9 cases x 3 s, CSVs and figures), as a user
 runs it, on all cores against one (``--workers 1``), taken in turn so that the ratio compares the
 same moment of a shared machine; then where one process's time goes (imports, loading the
-compiled callbacks from numba's cache, simulating, metrics, files, figures). The numba cache is
-warmed first (a cold cache costs a one-off compile, excluded as issue 11 says).
+compiled callbacks from numba's cache, simulating, metrics, files, figures). The numba cache and
+Python's bytecode cache are warmed first, as a user's second run finds them (a cold cache costs a
+one-off compile, excluded as issue 11 says); PYTHONDONTWRITEBYTECODE, which some sandboxes set,
+would make every run compile famsim's ~150 modules again (~0.17 s), so the runs here unset it.
 
     python benchmarks/bench_main_job.py [--repeats 3]
 """
@@ -22,12 +24,15 @@ from famsim.config.paths import scene_path
 SCENE = str(scene_path("paper_table1.yaml"))
 
 
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _run(out: str, workers: int | None) -> float:
     cmd = [sys.executable, "-m", "famsim", "run", SCENE, "--out", out]
     if workers:
         cmd += ["--workers", str(workers)]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
+    subprocess.run(cmd, check=True, capture_output=True, env=ENV)
     return time.perf_counter() - t0
 
 
@@ -37,7 +42,7 @@ def _profile() -> dict[str, float]:
 import json, sys, time
 t0 = time.perf_counter()
 from famsim.apps import cli  # everything `famsim run` imports
-from famsim.apps.plots import case_figure, overview_figure, trace
+from famsim.apps.plots import case_figure, overview_figure, overview_tile
 from famsim.config.scene import load_scene
 from famsim.metrics.summary import case_summary, load_title
 from famsim.physics import callbacks
@@ -46,9 +51,9 @@ from famsim.sim.simulation import Simulation
 t = {"imports": time.perf_counter() - t0}
 t0 = time.perf_counter(); callbacks.warm(); t["callbacks from cache"] = time.perf_counter() - t0
 scene = load_scene(sys.argv[1])
-for k in ("simulate", "metrics", "CSV", "case figures", "overview figure"):
+for k in ("simulate", "metrics", "CSV", "case figures", "overview panels", "overview figure"):
     t[k] = 0.0
-traces = []
+tiles = []
 for case in scene.cases:
     t0 = time.perf_counter()
     with Simulation(case) as sim:
@@ -56,15 +61,17 @@ for case in scene.cases:
     t1 = time.perf_counter(); e = case_summary(case, rec); t2 = time.perf_counter()
     write_csv(rec, sys.argv[2] + "/c.csv"); t3 = time.perf_counter()
     case_figure(rec, load_title(case), e["emulation"]["nrmse"], sys.argv[2] + "/c.png"); t4 = time.perf_counter()
-    traces.append(trace(rec, load_title(case), e["emulation"]["nrmse"]))
+    tiles.append(overview_tile(rec, load_title(case), e["emulation"]["nrmse"])); t5 = time.perf_counter()
     t["simulate"] += t1 - t0; t["metrics"] += t2 - t1; t["CSV"] += t3 - t2; t["case figures"] += t4 - t3
-t0 = time.perf_counter(); overview_figure(traces, scene.name, sys.argv[2] + "/o.png")
+    t["overview panels"] += t5 - t4
+t0 = time.perf_counter(); overview_figure(tiles, scene.name, sys.argv[2] + "/o.png")
 t["overview figure"] = time.perf_counter() - t0
 print(json.dumps(t))
 """
     import json
     with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run([sys.executable, "-c", code, SCENE, tmp], check=True, capture_output=True, text=True)
+        out = subprocess.run([sys.executable, "-c", code, SCENE, tmp], check=True, capture_output=True, text=True,
+                             env=ENV)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

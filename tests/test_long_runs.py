@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from famsim.apps import cli
-from famsim.apps.plots import thin
+from famsim.apps.plots import THIN_POINTS, thin
 from famsim.apps.runner import run_case
 from famsim.config.paths import scene_path
 from famsim.config.scene import load_scene
@@ -27,12 +27,14 @@ def _lasting(case, seconds):
 
 
 def test_a_run_grows_by_its_record_and_not_more(m5_z1, tmp_path):
-    """Simulate, summarise, write the CSV and draw the figure of 2 s and 12 s runs: the peak of
-    what Python allocates grows by the record's 8 bytes a column a tick (13 columns with the input
-    and the sensors' noise), plus at most a third for the metrics' temporaries. Before the record
-    went to numpy arrays, the CSV to chunks and the figures to thinned traces this was 240 B."""
+    """Simulate, summarise, write the CSV and draw the figures of 10 s and 20 s runs (both long
+    enough for the figures to draw thinned traces, whose cost does not grow): the peak of what
+    Python allocates grows by the record's 8 bytes a column a tick (13 columns with the input and
+    the sensors' noise), plus at most a third for the metrics' temporaries. Before the record went
+    to numpy arrays, the CSV to chunks and the figures to thinned traces this was 240 B."""
     peaks = []
-    for seconds in (2.0, 2.0, 12.0):  # the first warms the caches
+    assert m5_z1.controller.rate_hz * 10.0 > 4 * THIN_POINTS
+    for seconds in (10.0, 10.0, 20.0):  # the first warms the caches
         case = _lasting(m5_z1, seconds)
         tracemalloc.start()
         run_case(case, tmp_path, tmp_path, figures=True, record=False)

@@ -15,6 +15,8 @@ import pytest
 
 from famsim.apps import cli, outputs
 from famsim.apps.outputs import MARKER, default_out, deferred_signals, safe_name
+from famsim.apps.runner import run_scene
+from famsim.config.scene import load_scene
 
 TWO = textwrap.dedent("""
     name: {name}
@@ -130,6 +132,26 @@ def test_an_empty_folder_is_used(tmp_path):
     assert sorted(os.listdir(tmp_path / "empty")) == [MARKER, "a.csv", "a.png", "b.csv", "b.png",
                                                       "overview.png", "summary.json"]
     assert sorted(os.listdir(tmp_path)) == ["empty", "two.yaml"]
+
+
+def test_a_run_on_two_workers_writes_the_bytes_of_a_serial_one(tmp_path):
+    """Each worker draws its cases' figures on artists it made for the first one (and its panel of
+    the overview): a figure must not depend on which figures its process drew before it."""
+    path = scene(tmp_path, duration=0.3, b_duration=0.6)
+    path.write_text(path.read_text() + "  - {name: c, load: {m: 6.0, k: 150.0, zeta: 1.0}, sim: {duration: 0.4}}\n")
+    sc = load_scene(path)
+    run_scene(sc, tmp_path / "serial", workers=1)
+    run_scene(sc, tmp_path / "parallel", workers=2)
+    run_scene(sc, tmp_path / "c_only", cases=[sc.case("c")], workers=1)
+    serial, parallel = tree(tmp_path / "serial"), tree(tmp_path / "parallel")
+    assert sorted(serial) == [MARKER, "a.csv", "a.png", "b.csv", "b.png", "c.csv", "c.png", "overview.png",
+                              "summary.json"]
+    summaries = [json.loads(t.pop("summary.json")) for t in (serial, parallel)]
+    for s in summaries:  # the one thing that may differ: how long each took
+        for e in s["cases"]:
+            assert e.pop("wall_s") > 0 and e.pop("wall_desired_s") > 0
+    assert summaries[0] == summaries[1] and serial == parallel
+    assert tree(tmp_path / "c_only")["c.png"] == serial["c.png"]
 
 
 def test_a_rerun_replaces_its_own_folder_whole(tmp_path):

@@ -6,22 +6,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from famsim.apps.outputs import Mark, staged, writing  # noqa: E402
-from famsim.config.scene import CaseConfig, Scene  # noqa: E402
-from famsim.sim.characterize import COLUMNS, Map, characterize  # noqa: E402
+from famsim.apps.outputs import Mark, staged, writing
+from famsim.config.scene import CaseConfig, Scene
+from famsim.sim.characterize import COLUMNS, Map, characterize
 
 _HEADER = ",".join((*COLUMNS, "segment"))  # segment: which held pressure (isobaric) or strain (isometric)
 
 
 def _figure(case: CaseConfig, maps: list[Map], path: Path) -> None:
     iso, metric, free = maps
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig = Figure(figsize=(13, 4))
+    axes = fig.subplots(1, 3)
     for j in np.unique(iso.segment):
         s = iso.segment == j
         axes[0].plot(100 * iso["eps"][s], iso["F"][s], label=f"{iso['P'][s][0] / 1e3:.0f} kPa")
@@ -39,7 +37,6 @@ def _figure(case: CaseConfig, maps: list[Map], path: Path) -> None:
     fig.suptitle(f"{case.name}: {case.fam.model} FAM, L0 {case.fam.L0:g} m", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def characterize_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None) -> list[Path]:

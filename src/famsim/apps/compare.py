@@ -14,19 +14,16 @@ import json
 import tempfile
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from famsim.apps.fit import UNITS  # noqa: E402
-from famsim.apps.outputs import Mark, staged, writing  # noqa: E402
-from famsim.config.dataspec import is_input  # noqa: E402
-from famsim.config.scene import CaseConfig, Scene  # noqa: E402
-from famsim.fit import replay as rp  # noqa: E402
-from famsim.measurements import Measured  # noqa: E402
-from famsim.metrics.response import delay_s, response_metrics  # noqa: E402
+from famsim.apps.fit import UNITS
+from famsim.apps.outputs import Mark, staged, writing
+from famsim.config.dataspec import is_input
+from famsim.config.scene import CaseConfig, Scene
+from famsim.fit import replay as rp
+from famsim.measurements import Measured
+from famsim.metrics.response import delay_s, response_metrics
 
 STEP_KEYS = ("x_ss", "overshoot_pct", "t_peak", "wd_rad_s", "zeta_app")
 
@@ -75,7 +72,8 @@ def run_compare(scene: Scene, recordings: list[tuple[CaseConfig, Measured]], out
 
 def _figure(tg: rp.Target, sim: dict, path: Path) -> None:
     sigs = list(tg.measured)
-    fig, axes = plt.subplots(len(sigs), 1, figsize=(9.0, 2.0 + 1.6 * len(sigs)), squeeze=False, sharex=True)
+    fig = Figure(figsize=(9.0, 2.0 + 1.6 * len(sigs)))
+    axes = fig.subplots(len(sigs), 1, squeeze=False, sharex=True)
     for ax, s in zip(axes[:, 0], sigs, strict=True):
         f, unit = UNITS.get(s, (1.0, "SI"))
         y = tg.measured[s]
@@ -88,7 +86,6 @@ def _figure(tg: rp.Target, sim: dict, path: Path) -> None:
     fig.suptitle(f"{tg.name} ({tg.case.controller.type}): measured vs. simulated", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def rows(results: dict) -> list[str]:

@@ -19,19 +19,16 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import yaml
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
-
-from famsim.apps.outputs import Mark, staged, writing  # noqa: E402
-from famsim.config.scene import CaseConfig, Scene, parse_scene  # noqa: E402
-from famsim.config.yamlfile import load_yaml, read_scene_text  # noqa: E402
-from famsim.fit import replay as rp, solve  # noqa: E402
-from famsim.fit.keys import FitKey  # noqa: E402
-from famsim.measurements import Measured, data_spec, read_measurement  # noqa: E402
+from famsim.apps.outputs import Mark, staged, writing
+from famsim.config.scene import CaseConfig, Scene, parse_scene
+from famsim.config.yamlfile import load_yaml, read_scene_text
+from famsim.fit import replay as rp, solve
+from famsim.fit.keys import FitKey
+from famsim.measurements import Measured, data_spec, read_measurement
 
 UNITS = {"x_act": (1e3, "mm"), "F_cell": (1.0, "N"), "P_A": (1e-6, "MPa"), "P_B": (1e-6, "MPa"),
          "u_cmd": (1.0, "V"), "P_fam": (1e-3, "kPa")}
@@ -178,8 +175,8 @@ def _pct(v: float | None) -> str:
 def figure(tg: rp.Target, before: dict | None, after: dict | None, path: Path) -> None:
     """Each compared signal: measured, start and fitted simulation; under it the fitted residual."""
     sigs = list(tg.measured)
-    fig, axes = plt.subplots(2, len(sigs), figsize=(4.2 * len(sigs), 5.2), squeeze=False,
-                             gridspec_kw={"height_ratios": [2.2, 1]}, sharex=True)
+    fig = Figure(figsize=(4.2 * len(sigs), 5.2))
+    axes = fig.subplots(2, len(sigs), squeeze=False, gridspec_kw={"height_ratios": [2.2, 1]}, sharex=True)
     for j, s in enumerate(sigs):
         f, unit = UNITS.get(s, (1.0, "SI"))
         ax, axr = axes[0, j], axes[1, j]
@@ -199,7 +196,6 @@ def figure(tg: rp.Target, before: dict | None, after: dict | None, path: Path) -
     fig.suptitle(f"{tg.name}: recording vs. simulation", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def print_result(o: FitOutcome, file=sys.stdout) -> None:

@@ -30,24 +30,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from famsim.apps.outputs import Mark, staged, writing  # noqa: E402
-from famsim.apps.sweep import expand  # noqa: E402
-from famsim.config.scene import CaseConfig, Scene, with_overrides  # noqa: E402
-from famsim.errors import DivergenceError, SceneError  # noqa: E402
-from famsim.metrics import frf as est  # noqa: E402
-from famsim.metrics.loop import (OperatingPoint, desired_admittance, desired_excursion,  # noqa: E402
+from famsim.apps.outputs import Mark, staged, writing
+from famsim.apps.sweep import expand
+from famsim.config.scene import CaseConfig, Scene, with_overrides
+from famsim.errors import DivergenceError, SceneError
+from famsim.metrics import frf as est
+from famsim.metrics.loop import (OperatingPoint, desired_admittance, desired_excursion,
                                  emulated_admittance, operating_point)
-from famsim.metrics.summary import json_safe, load_title  # noqa: E402
-from famsim.model.build import is_limb  # noqa: E402
-from famsim.model.checks import check_case  # noqa: E402
-from famsim.sim.inputs import force_at  # noqa: E402
-from famsim.sim.simulation import Simulation  # noqa: E402
+from famsim.metrics.summary import json_safe, load_title
+from famsim.model.build import is_limb
+from famsim.model.checks import check_case
+from famsim.sim.inputs import force_at
+from famsim.sim.simulation import Simulation
 
 DEFAULT_BAND = (0.5, 50.0)  # Hz
 # Pa peak about a 30 psi operating point: +-4 mm of x for Table 1, enough to keep the seals sliding
@@ -349,7 +346,7 @@ def bode_figure(results: list[CaseFrf], path: Path, title: str | None = None) ->
     first = results[0]
     f = first.desired.f
     fine = np.geomspace(f[0], f[-1], 400)
-    fig = plt.figure(figsize=(11, 8))
+    fig = Figure(figsize=(11, 8))
     grid = fig.add_gridspec(3, 2, height_ratios=[3, 3, 1.5])
     a_mag, a_err_db = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     a_ph, a_err_deg = fig.add_subplot(grid[1, 0], sharex=a_mag), fig.add_subplot(grid[1, 1], sharex=a_mag)
@@ -401,7 +398,6 @@ def bode_figure(results: list[CaseFrf], path: Path, title: str | None = None) ->
                  f"{first.case.pressure.type} {what} excitation", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def _hz(v: float | None) -> str:
@@ -412,7 +408,8 @@ def transparency_figure(results: list[CaseFrf], scene: str, path: Path) -> None:
     """Each case's transparency band: estimate beside the linear model."""
     names = [f"{r.case.name}\n{r.case.controller.type}" for r in results]
     x = np.arange(len(results))
-    fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * len(results) + 2), 3.6))
+    fig = Figure(figsize=(max(5.0, 0.8 * len(results) + 2), 3.6))
+    ax = fig.subplots()
     for dx, key, color, label in ((-0.2, "transparency_hz", "tab:red", "estimate"),
                                   (0.2, "transparency_hz_linear", "tab:blue", "linear loop model")):
         ax.bar(x + dx, [r.summary[key] or 0.0 for r in results], 0.38, color=color, label=label)
@@ -424,5 +421,4 @@ def transparency_figure(results: list[CaseFrf], scene: str, path: Path) -> None:
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 

@@ -2,20 +2,27 @@
 
 Figures are plain :class:`~matplotlib.figure.Figure` objects, drawn by Agg when saved, with no
 pyplot figure manager to create and close; layouts are fixed fractions of the figure rather than
-``tight_layout`` (which measured every tick label of a 3 x 3 overview twice: half its drawing
-time), and a trace longer than a figure has pixels is drawn from its envelope (:func:`thin`), so that a long run's figure costs no more time
-or memory than a short one's and looks the same.
+``tight_layout`` (which measured every tick label of a 3 x 3 overview twice), and a trace longer
+than a figure has pixels is drawn from its envelope (:func:`thin`), so that a long run's figure
+costs no more time or memory than a short one's and looks the same. The main job's figures are
+drawn where their cases ran: each process makes the case figure's and the overview panel's
+artists once and gives them each case's data (making axes and ticks is 40 % of a new figure's
+time), and the overview is its cases' panels, drawn as pixels there, put side by side.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.image import imsave
+from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from famsim.records import Record
@@ -74,8 +81,7 @@ def thin(t: np.ndarray, *ys: np.ndarray, n: int = THIN_POINTS) -> tuple[np.ndarr
 
 @dataclass(frozen=True)
 class Trace:
-    """What the overview draws of a case: its thinned positions and where its time axis ends (small
-    enough to come back from a worker process)."""
+    """What a position panel draws of a case: its thinned positions and where its time axis ends."""
 
     title: str
     nrmse: float
@@ -90,57 +96,128 @@ def trace(rec: Record, title: str, nrmse: float) -> Trace:
     return Trace(title, nrmse, t, x_des, x_act, fitted_end(rec))
 
 
-def _position_axes(ax, tr: Trace) -> None:
-    ax.plot(tr.t, 1e3 * tr.x_des, **_DES)
-    ax.plot(tr.t, 1e3 * tr.x_act, **_ACT)
-    ax.set_title(f"{tr.title}\nNRMSE {100 * tr.nrmse:.2f} %", fontsize=9)
-    ax.set_xlabel("t (s)")
+_PNG = {"compress_level": 3}  # half the encoding time of zlib's default 6, for files 4 % larger
+
+
+def _save(fig: Figure, path: Path, dpi: int) -> None:
+    fig.savefig(path, dpi=dpi, pil_kwargs=_PNG)
+
+
+def _position_lines(ax) -> tuple:
+    """Desired and actual position lines (no data yet), with the axes' labels and grid."""
+    des, = ax.plot([], [], **_DES)
+    act, = ax.plot([], [], **_ACT)
     ax.set_ylabel("x, FAM contraction (mm)")
-    ax.set_xlim(float(tr.t[0]), tr.end)
     ax.grid(alpha=0.3)
+    return des, act
+
+
+def _show(ax, lines: Sequence, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], end: float) -> None:
+    """``lines`` at new data, the time axis to ``end`` and the other one scaled to the data."""
+    for line, x, y in zip(lines, xs, ys, strict=True):
+        line.set_data(x, y)
+    ax.set_xlim(float(xs[0][0]), end)
+    ax.relim()
+    ax.autoscale_view(scalex=False)
+
+
+class _CaseFigure:
+    """The case figure's artists, made once in a process and given each case's data: making the
+    axes and their ticks is 40 % of a new figure's drawing time. One thread draws it at a time."""
+
+    def __init__(self) -> None:
+        self.fig = Figure(figsize=(7, 5.4))
+        self.ax, self.ax_err = self.fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+        self.fig.subplots_adjust(left=0.11, right=0.97, top=0.87, bottom=0.1, hspace=0.08)
+        self.lines = [*_position_lines(self.ax), self.ax.plot([], [], **_REF)[0]]
+        self.title = self.fig.suptitle("", fontsize=10)
+        self.ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False)
+        self.err, = self.ax_err.plot([], [], color="tab:red", lw=1.0)
+        self.ax_err.set_ylabel("error (mm)")  # the axis is too short for the whole name: it goes inside
+        self.ax_err.text(0.995, 0.92, _ERR_LABEL, transform=self.ax_err.transAxes, ha="right", va="top",
+                         fontsize=8)
+        self.ax_err.set_xlabel("t (s)")
+        self.ax_err.grid(alpha=0.3)
+
+    def draw(self, rec: Record, title: str, nrmse: float, path: Path) -> None:
+        tr = trace(rec, title, nrmse)
+        t_ref, x_ref = thin(rec["t"], 1e3 * rec["x_ref"])
+        _show(self.ax, self.lines, (tr.t, tr.t, t_ref), (1e3 * tr.x_des, 1e3 * tr.x_act, x_ref), tr.end)
+        t_err, err = thin(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"]))
+        _show(self.ax_err, [self.err], [t_err], [err], tr.end)
+        self.title.set_text(f"{title}   NRMSE {100 * nrmse:.2f} %")
+        _save(self.fig, path, 110)
+
+
+@functools.cache
+def _case_template() -> _CaseFigure:
+    return _CaseFigure()
 
 
 def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
     """Desired vs. actual position (as the seed's Fig. 4-6), with the error below; the legend
     above the traces, the time axis fitted to the response."""
-    fig = Figure(figsize=(7, 5.4))
-    ax, ax_err = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    fig.subplots_adjust(left=0.11, right=0.97, top=0.87, bottom=0.1, hspace=0.08)
-    _position_axes(ax, trace(rec, title, nrmse))
-    ax.plot(*thin(rec["t"], 1e3 * rec["x_ref"]), **_REF)
-    ax.set_title("")
-    fig.suptitle(f"{title}   NRMSE {100 * nrmse:.2f} %", fontsize=10)
-    ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False)
-    ax.set_xlabel("")
-    ax_err.plot(*thin(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"])), color="tab:red", lw=1.0)
-    ax_err.set_ylabel("error (mm)")  # the axis is too short for the whole name: it goes inside
-    ax_err.text(0.995, 0.92, _ERR_LABEL, transform=ax_err.transAxes, ha="right", va="top", fontsize=8)
-    ax_err.set_xlabel("t (s)")
-    ax_err.grid(alpha=0.3)
-    fig.savefig(path, dpi=110)
+    _case_template().draw(rec, title, nrmse, path)
 
 
-def overview_figure(items: Sequence[Trace], scene: str, path: Path) -> None:
-    """Grid of desired vs. actual, three cases a row (Table 1: one row per mass), each time axis
-    fitted to its response, one legend for all."""
-    n = len(items)
-    cols = min(3, n)
-    rows = math.ceil(n / cols)
-    height = 3.0 * rows + 0.5
-    fig = Figure(figsize=(4.4 * cols, height))
-    axes = fig.subplots(rows, cols, squeeze=False)
-    # fixed margins in inches: title and legend above, axis labels left and below
-    fig.subplots_adjust(left=0.75 / (4.4 * cols), right=1 - 0.15 / (4.4 * cols), top=1 - 1.05 / height,
-                        bottom=0.5 / height, wspace=0.3, hspace=0.62 * rows / max(rows, 1))
-    for ax, tr in zip(axes.flat, items, strict=False):
-        _position_axes(ax, tr)
-    for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.suptitle(f"{scene}: desired vs. emulated FAM contraction", fontsize=11)
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0 - 0.35 / height),
-               ncol=2, fontsize=8, frameon=False)
-    fig.savefig(path, dpi=100)
+TILE_IN = (4.4, 3.0)
+"""Width and height (inches) of one case's panel of the overview."""
+_TILE_DPI = 100
+_HEADER_IN = 0.6  # the overview's title and legend, above the panels
+
+
+def _pixels(fig: Figure) -> np.ndarray:
+    """``fig`` drawn, as RGBA pixels."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba()).copy()
+
+
+class _Tile:
+    """One overview panel, drawn where its case ran (the workers share the overview's drawing)
+    and made once in a process, as the case figure is."""
+
+    def __init__(self) -> None:
+        w, h = TILE_IN
+        self.fig = Figure(figsize=TILE_IN, dpi=_TILE_DPI)
+        self.ax = self.fig.add_axes((0.75 / w, 0.5 / h, 1 - 0.98 / w, 1 - 1.125 / h))
+        self.lines = _position_lines(self.ax)
+        self.ax.set_xlabel("t (s)")
+
+    def draw(self, tr: Trace) -> np.ndarray:
+        _show(self.ax, self.lines, (tr.t, tr.t), (1e3 * tr.x_des, 1e3 * tr.x_act), tr.end)
+        self.ax.set_title(f"{tr.title}\nNRMSE {100 * tr.nrmse:.2f} %", fontsize=9)
+        return _pixels(self.fig)
+
+
+@functools.cache
+def _tile_template() -> _Tile:
+    return _Tile()
+
+
+def overview_tile(rec: Record, title: str, nrmse: float) -> np.ndarray:
+    """A case's panel of the overview figure, as RGBA pixels (small enough to come back from a
+    worker process)."""
+    return _tile_template().draw(trace(rec, title, nrmse))
+
+
+def overview_figure(tiles: Sequence[np.ndarray], scene: str, path: Path) -> None:
+    """Grid of desired vs. actual (:func:`overview_tile`), three cases a row (Table 1: one row per
+    mass), each time axis fitted to its response, under a title and one legend for all."""
+    cols = min(3, len(tiles))
+    rows = math.ceil(len(tiles) / cols)
+    th, tw = tiles[0].shape[:2]
+    grid = np.full((rows * th, cols * tw, 4), 255, dtype=np.uint8)
+    for i, tile in enumerate(tiles):
+        r, c = divmod(i, cols)
+        grid[r * th:(r + 1) * th, c * tw:(c + 1) * tw] = tile
+    head = Figure(figsize=(cols * tw / _TILE_DPI, _HEADER_IN), dpi=_TILE_DPI)
+    head.text(0.5, 1 - 0.19 / _HEADER_IN, f"{scene}: desired vs. emulated FAM contraction", ha="center",
+              va="top", fontsize=11)
+    handles = [Line2D([], [], **_DES), Line2D([], [], **_ACT)]
+    head.legend(handles, [h.get_label() for h in handles], loc="upper center",
+                bbox_to_anchor=(0.5, 1 - 0.35 / _HEADER_IN), ncol=2, fontsize=8, frameon=False)
+    imsave(path, np.concatenate([_pixels(head), grid]), pil_kwargs=_PNG)
 
 
 def bundle_figure(rec: Record, title: str, energy: dict | None, path: Path) -> None:
@@ -180,4 +257,4 @@ def bundle_figure(rec: Record, title: str, energy: dict | None, path: Path) -> N
         ax.set_title(f"efficiency {100 * b['efficiency']:.1f} % (positive mechanical work / supplied)",
                      fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    _save(fig, path, 100)

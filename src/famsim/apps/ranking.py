@@ -14,17 +14,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import LogNorm, Normalize  # noqa: E402
-
-from famsim.config.expect import METRICS  # noqa: E402
-from famsim.config.scene import CaseConfig  # noqa: E402
-from famsim.errors import SceneError  # noqa: E402
-from famsim.metrics.expect import metric_value  # noqa: E402
+from famsim.config.expect import METRICS
+from famsim.config.scene import CaseConfig
+from famsim.errors import SceneError
+from famsim.metrics.expect import metric_value
 
 DEFAULT = "emulation.nrmse"
 
@@ -97,7 +94,8 @@ def figure(done: Sequence[tuple[CaseConfig, dict, dict]], keys: Sequence[str], r
     ny = len({str(v[keys[1]]) for _, v, _ in done}) if two else 0
     # a panel grows with its grid, so that the numbers in the cells stay readable
     width, height = (max(5.2, 0.62 * nx + 2.6), max(4.2, 0.42 * ny + 1.8)) if two else (5.2, 3.4)
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+    fig = Figure(figsize=(width * cols, height * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     positive = [v for v in (rank.value(e) for _, _, e in done) if v is not None and v > 0]
     logscale = bool(positive) and len(positive) == len([1 for _, _, e in done if rank.value(e) is not None]) \
         and max(positive) > 20 * min(positive)
@@ -150,4 +148,3 @@ def figure(done: Sequence[tuple[CaseConfig, dict, dict]], keys: Sequence[str], r
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -6,7 +6,7 @@ half-written folder behind and the previous one as it was.
 
 Cases run on all cores (:mod:`famsim.apps.pool`, the sweeps' workers): each worker simulates a
 case and writes its CSV, figures and recording into the staged folder, and sends back its summary
-and the thinned traces of the overview figure. They come back in the scene's order, so the output
+and its panel of the overview figure, drawn there. They come back in the scene's order, so the output
 is that of a serial run. A run whose records are wanted in this process (the video export) and
 one with external controllers (each binds the same port) run here, one case after another.
 """
@@ -20,7 +20,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from famsim.apps.outputs import Mark, staged, writing
-from famsim.apps.plots import Trace, bundle_figure, case_figure, overview_figure, trace
+import numpy as np
+
+from famsim.apps.plots import bundle_figure, case_figure, overview_figure, overview_tile
 from famsim.apps.pool import processes
 from famsim.config.scene import CaseConfig, Scene
 from famsim.metrics.summary import case_summary, json_safe, load_title
@@ -35,9 +37,9 @@ def run_mark(scene: Scene, cases: Sequence[CaseConfig]) -> Mark:
 
 
 def run_case(case: CaseConfig, tmp: Path, out: Path, figures: bool, record: bool,
-             keep: bool = False) -> tuple[dict, Trace, Record | None]:
+             keep: bool = False) -> tuple[dict, np.ndarray | None, Record | None]:
     """Simulate one case and write its files into ``tmp`` (the staged ``out``); return its summary
-    entry, its overview trace and, with ``keep``, its record."""
+    entry, its panel of the overview figure (with ``figures``) and, with ``keep``, its record."""
     with Simulation(case) as sim:  # an external controller's port is freed for the next case
         rec = sim.run()
     entry = case_summary(case, rec)
@@ -51,7 +53,8 @@ def run_case(case: CaseConfig, tmp: Path, out: Path, figures: bool, record: bool
             case_figure(rec, title, nrmse, tmp / f"{case.name}.png")
             if rec.mu_pressure is not None:
                 bundle_figure(rec, title, rec.energy, tmp / f"{case.name}_bundle.png")
-    return entry, trace(rec, title, nrmse), rec if keep else None
+    tile = overview_tile(rec, title, nrmse) if figures else None
+    return entry, tile, rec if keep else None
 
 
 def workers_for(cases: Sequence[CaseConfig], keep: bool) -> int:
@@ -77,16 +80,16 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
     keep = on_record is not None
     n = min(max(1, workers or len(cases)), workers_for(cases, keep))
     with staged(out, run_mark(scene, cases)) as tmp:
-        entries, traces = [], []
+        entries, tiles = [], []
         one = functools.partial(run_case, tmp=tmp, out=out, figures=figures, record=record, keep=keep)
         if n > 1:
             callbacks.warm()  # loaded once here: every forked worker has them
             results = processes(one, cases, n, ordered=True)
         else:
             results = ((case, one(case)) for case in cases)
-        for case, (entry, tr, rec) in results:
+        for case, (entry, tile, rec) in results:
             entries.append(entry)
-            traces.append(tr)
+            tiles.append(tile)
             if on_case:
                 on_case(entry)
             if on_record:
@@ -94,6 +97,6 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
         summary = json_safe({"scene": scene.name, "source": scene.source, "cases": entries})
         with writing(out):
             if figures:
-                overview_figure(traces, scene.name, tmp / "overview.png")
+                overview_figure(tiles, scene.name, tmp / "overview.png")
             (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -22,17 +22,14 @@ import concurrent.futures as cf
 import math
 from dataclasses import dataclass
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from famsim.config.scene import CaseConfig, with_overrides  # noqa: E402
-from famsim.errors import DivergenceError  # noqa: E402
-from famsim.metrics.loop import coupled_stable, operating_point, passive, smallest_damping  # noqa: E402
-from famsim.metrics.response import delay_s  # noqa: E402
-from famsim.sim.simulation import Simulation  # noqa: E402
+from famsim.config.scene import CaseConfig, with_overrides
+from famsim.errors import DivergenceError
+from famsim.metrics.loop import coupled_stable, operating_point, passive, smallest_damping
+from famsim.metrics.response import delay_s
+from famsim.sim.simulation import Simulation
 
 RAMP_S = 0.5  # a ramp rings the coupled mode at ~5 % of a step's amplitude: no rope, no end stop
 DURATION_S = 6.0
@@ -112,8 +109,8 @@ def zwidth_figure(panels: list[dict], path, title: str) -> None:
     [(c, k, label)]."""
     rows = list(dict.fromkeys(p["row"] for p in panels))
     masses = sorted({p["m"] for p in panels})
-    fig, axes = plt.subplots(len(rows), len(masses), figsize=(3.6 * len(masses) + 0.6, 3.3 * len(rows) + 0.7),
-                             squeeze=False, sharex=True, sharey=True)
+    fig = Figure(figsize=(3.6 * len(masses) + 0.6, 3.3 * len(rows) + 0.7))
+    axes = fig.subplots(len(rows), len(masses), squeeze=False, sharex=True, sharey=True)
     for p in panels:
         ax = axes[rows.index(p["row"])][masses.index(p["m"])]
         b: Boundary = p["boundary"]
@@ -158,4 +155,3 @@ def zwidth_figure(panels: list[dict], path, title: str) -> None:
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=4, fontsize=8)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=100)
-    plt.close(fig)

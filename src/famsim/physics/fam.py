@@ -27,6 +27,7 @@ very code that the tests check; they work as plain Python calls too.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -85,6 +86,11 @@ def kappa_blend(eps_coeffs, f_coeffs, p_max: float = 1e6) -> tuple[float, float]
     stiffness F_fit / eps_free then stays bounded. If eq. 14 is already >= 0 at P_root no blend
     is needed (P_tan = P_root). ValueError if the fits cannot give a model up to p_max.
     """
+    return _kappa_blend(tuple(map(float, eps_coeffs)), tuple(map(float, f_coeffs)), float(p_max))
+
+
+@functools.lru_cache(maxsize=64)  # 6 ms a call, and a scene's cases share their FAM
+def _kappa_blend(eps_coeffs: tuple, f_coeffs: tuple, p_max: float) -> tuple[float, float]:
     c3, c2, c1, c0 = eps_coeffs
     f1, f0 = f_coeffs
     if f1 <= 0.0:
