@@ -9,13 +9,21 @@ compiled one. Times are the thread's CPU time, which a machine shared with other
 intact. JIT compiles are warmed up first and not counted. The Table 1 case m = 5, zeta = 1 is
 the mass-spring-damper reference; a limb case steps three MuJoCo models a tick (rig, emulated
 limb, twin) where it steps two, so its compiled case runs at about 2/3 of the reference's.
-Targets (issue 11): limb scenes >= 40x, recruitment scenes >= 25x.
+
+The floor is MuJoCo alone: ``mj_step`` of each model the case steps, as many steps as a run
+takes (the rig and the twin ``substeps`` a tick, an emulated limb its own ``n``), in C
+(``mj_step``'s ``nstep``) from the state half way through the run with its controls held, FAM
+callbacks installed. No loop over those models can pass it: a case's RTF over its floor is the
+share of its time that is MuJoCo's own step. Targets (issue 11): limb scenes >= 40x, recruitment
+scenes >= 25x.
 
     python benchmarks/bench_scenes.py
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import os
 import time
 
@@ -23,6 +31,8 @@ import mujoco
 
 from famsim.config.paths import scene_path
 from famsim.config.scene import CaseConfig, load_scene
+from famsim.physics import callbacks
+from famsim.sim.loads import MjcfLoad
 from famsim.sim.simulation import Simulation
 
 CASES = (
@@ -61,19 +71,47 @@ def timings(c: CaseConfig) -> tuple[list[float], bool]:
     return best, cc._compiled is not None
 
 
+def floor(c: CaseConfig) -> float:
+    """Best-of-REPEATS CPU time of MuJoCo's own steps of the case's models over its duration (see
+    the module's docstring)."""
+    half = dataclasses.replace(c, sim=dataclasses.replace(c.sim, duration=c.sim.duration / 2))
+    sim = Simulation(half)
+    sim.run()
+    ticks = round(c.sim.duration * c.controller.rate_hz)
+    models = [(sim.rig_model, sim.rig, ticks * sim.substeps), (sim.direct_model, sim.direct, ticks * sim.substeps)]
+    if isinstance(sim.load, MjcfLoad):
+        models.append((sim.load.model, sim.load.data, ticks * sim.load.n))
+    best = float("inf")
+    with callbacks.installed():
+        for _ in range(REPEATS):
+            total = 0.0
+            for m, d, n in models:
+                d = copy.copy(d)  # the same state each repeat
+                t = time.thread_time()
+                mujoco.mj_step(m, d, n)
+                total += time.thread_time() - t
+            best = min(best, total)
+    sim.close()
+    return best
+
+
 def main() -> None:
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     print(f"famsim scene benchmark, mujoco {mujoco.__version__}, one core, best of {REPEATS} taken in turn;\n"
           f"RTF = real-time factor of a case (simulated time / thread CPU time of Simulation.run());\n"
-          f"c/py = the compiled loop's speed over the Python loop's\n")
-    print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6}")
+          f"c/py = the compiled loop's speed over the Python loop's; floor = MuJoCo's own steps of the\n"
+          f"case's models (see the docstring), c/floor = the compiled case's share of it\n")
+    print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6} "
+          f"{'floor':>6} {'c/floor':>7}")
+    timings(scene_case(*CASES[0]))  # the first timings of a process run slow: not counted
     for scene, name in CASES:
         c = scene_case(scene, name)
         (py, cc), took = timings(c)
+        bare = floor(c)
         T = c.sim.duration
         note = "" if took else "  (compiled loop does not take this case)"
         print(f"{scene.removesuffix('.yaml'):<24} {c.name:<14} {T:>5.1f} {c.sim.timestep:>7.1e} "
-              f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x{note}")
+              f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x {T / bare:>6.1f} {bare / cc:>6.2f}x{note}")
 
 
 if __name__ == "__main__":
