@@ -144,6 +144,29 @@ def test_orderly_recruitment_saves_energy_at_low_load():
     assert orderly.energy["bundle"]["supplied"] < 0.6 * every.energy["bundle"]["supplied"]
 
 
+@pytest.mark.parametrize("model", ["kappa", "ideal", "thick_wall"])
+def test_the_pressure_for_a_demand_meets_it_and_is_capped(model):
+    """False position finds the pressure at which n FAMs pull the demand (to the force of
+    PRESSURE_TOL x p_max), for every FAM model, from the strain at rest to 25 %; nothing below a
+    positive demand, p_max above what p_max can give."""
+    from famsim.sim.recruitment import PRESSURE_TOL, pressure_for
+
+    fam_cfg = {"model": model} if model != "thick_wall" else {"model": model, "r0": 0.0127, "r_inner": 0.0064,
+                                                                   "bladder_modulus": 2e5}
+    prm = fam_vector(case(fam=fam_cfg))
+    p_max = 620e3
+    for n in (1, 3):
+        for eps in (0.0, 0.05, 0.15, 0.25):
+            top = n * fam.fam_force(p_max, eps, prm)
+            for share in (0.01, 0.3, 0.9):
+                p = pressure_for(share * top, n, eps, prm, p_max)
+                slope = n * (fam.fam_force(p + 1.0, eps, prm) - fam.fam_force(p - 1.0, eps, prm)) / 2.0
+                assert 0.0 < p < p_max
+                assert abs(n * fam.fam_force(p, eps, prm) - share * top) <= 2 * slope * PRESSURE_TOL * p_max
+            assert pressure_for(1.01 * top, n, eps, prm, p_max) == p_max
+            assert pressure_for(0.0, n, eps, prm, p_max) == pressure_for(-5.0, n, eps, prm, p_max) == 0.0
+
+
 def test_orderly_recruits_the_next_mu_when_the_active_ones_saturate():
     from famsim.sim.recruitment import Orderly, pressure_for
 
