@@ -12,10 +12,14 @@ limb, twin) where it steps two, so its compiled case runs at about 2/3 of the re
 
 The floor is MuJoCo alone: ``mj_step`` of each model the case steps, as many steps as a run
 takes (the rig and the twin ``substeps`` a tick, an emulated limb its own ``n``), in C
-(``mj_step``'s ``nstep``) from the state half way through the run with its controls held, FAM
-callbacks installed. No loop over those models can pass it: a case's RTF over its floor is the
-share of its time that is MuJoCo's own step. Targets (issue 11): limb scenes >= 40x, recruitment
+(``mj_step``'s ``nstep``) from the state half way through the run with its controls held, 50
+ticks at a time, FAM callbacks installed. No loop over those models can pass it: the floor over
+a case's RTF is the share of its time that is MuJoCo's own step. Targets (issue 11): limb scenes >= 40x, recruitment
 scenes >= 25x.
+
+The last columns run the case on the fast model (``cylinder.model: fast``) at the largest step
+of 1 ms / 0.5 ms that the case allows (a bundle's MU valves need < 0.63 ms), with its NRMSE of the
+piston position against the full-order run: the fast model is for screening and fitting.
 
     python benchmarks/bench_scenes.py
 """
@@ -30,7 +34,10 @@ import time
 import mujoco
 
 from famsim.config.paths import scene_path
-from famsim.config.scene import CaseConfig, load_scene
+import numpy as np
+
+from famsim.config.scene import CaseConfig, load_scene, with_overrides
+from famsim.errors import FamsimError
 from famsim.physics import callbacks
 from famsim.sim.loads import MjcfLoad
 from famsim.sim.simulation import Simulation
@@ -71,28 +78,50 @@ def timings(c: CaseConfig) -> tuple[list[float], bool]:
     return best, cc._compiled is not None
 
 
+CHUNK = 50  # ticks stepped from the half-way state before it is taken again
+
+
 def floor(c: CaseConfig) -> float:
     """Best-of-REPEATS CPU time of MuJoCo's own steps of the case's models over its duration (see
-    the module's docstring)."""
+    the module's docstring), stepped CHUNK ticks at a time from the state half way through the run
+    (held controls would carry a model far from its trajectory over a whole run)."""
     half = dataclasses.replace(c, sim=dataclasses.replace(c.sim, duration=c.sim.duration / 2))
     sim = Simulation(half)
     sim.run()
-    ticks = round(c.sim.duration * c.controller.rate_hz)
-    models = [(sim.rig_model, sim.rig, ticks * sim.substeps), (sim.direct_model, sim.direct, ticks * sim.substeps)]
+    chunks = round(c.sim.duration * c.controller.rate_hz / CHUNK)
+    models = [(sim.rig_model, sim.rig, sim.substeps), (sim.direct_model, sim.direct, sim.substeps)]
     if isinstance(sim.load, MjcfLoad):
-        models.append((sim.load.model, sim.load.data, ticks * sim.load.n))
+        models.append((sim.load.model, sim.load.data, sim.load.n))
     best = float("inf")
     with callbacks.installed():
         for _ in range(REPEATS):
             total = 0.0
             for m, d, n in models:
-                d = copy.copy(d)  # the same state each repeat
-                t = time.thread_time()
-                mujoco.mj_step(m, d, n)
-                total += time.thread_time() - t
+                for _ in range(chunks):
+                    dd = copy.copy(d)
+                    t = time.thread_time()
+                    mujoco.mj_step(m, dd, n * CHUNK)
+                    total += time.thread_time() - t
             best = min(best, total)
     sim.close()
     return best
+
+
+def fast(c: CaseConfig) -> tuple[float, float, float]:
+    """(step, best-of-REPEATS CPU time, NRMSE of x_act against the full-order run) of the case
+    on the fast model."""
+    with Simulation(c) as sim:
+        full = sim.run()["x_act"]
+    for h in (1e-3, 5e-4):
+        try:
+            sim = Simulation(with_overrides(c, cylinder={"model": "fast"}, sim={"timestep": h}))
+            break
+        except FamsimError:  # past a stability limit of this case
+            continue
+    with sim:
+        x = sim.run()["x_act"]
+        best = min(cpu_time(sim) for _ in range(REPEATS))
+    return h, best, float(np.sqrt(np.mean((x - full) ** 2)) / np.ptp(full))
 
 
 def main() -> None:
@@ -102,16 +131,18 @@ def main() -> None:
           f"c/py = the compiled loop's speed over the Python loop's; floor = MuJoCo's own steps of the\n"
           f"case's models (see the docstring), c/floor = the compiled case's share of it\n")
     print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6} "
-          f"{'floor':>6} {'c/floor':>7}")
+          f"{'floor':>6} {'c/floor':>7} {'fast h':>7} {'fast':>6} {'NRMSE':>6}")
     timings(scene_case(*CASES[0]))  # the first timings of a process run slow: not counted
     for scene, name in CASES:
         c = scene_case(scene, name)
         (py, cc), took = timings(c)
         bare = floor(c)
+        h_fast, t_fast, nrmse = fast(c)
         T = c.sim.duration
         note = "" if took else "  (compiled loop does not take this case)"
         print(f"{scene.removesuffix('.yaml'):<24} {c.name:<14} {T:>5.1f} {c.sim.timestep:>7.1e} "
-              f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x {T / bare:>6.1f} {bare / cc:>6.2f}x{note}")
+              f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x {T / bare:>6.1f} {bare / cc:>6.2f}x "
+              f"{h_fast:>7.0e} {T / t_fast:>6.1f} {100 * nrmse:>5.2f}%{note}")
 
 
 if __name__ == "__main__":
