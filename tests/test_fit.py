@@ -149,18 +149,31 @@ def test_cli_compare_scores_a_replay_of_the_scene_itself(tmp_path, capsys):
 
 def test_table3_by_the_fitted_loop():
     """The study's fit (examples/study_table3_fit.py -> scenes/studies/table3_fitted.yaml): the
-    six damped frequencies of the paper's Table 3 within 7.5 % rms (the issue asks 5 %: this
-    model's compromise with zeta = 25 barely ringing does not reach it, README: Studies), each
-    within 12 %; zeta = 25, which the paper found "difficult to obtain because it was so heavily
-    damped", rings least at every mass."""
+    six damped frequencies of the paper's Table 3 within 6 % rms (the issue asks 5 %: no model
+    whose omega_d depends on the load's damping c alone gets below 4.6 %, README "Table 3
+    fitted"), each within 10 %, falling with m and with zeta as the paper's do; zeta = 25, which
+    the paper found "difficult to obtain because it was so heavily damped", barely rings: it
+    overshoots, by at most 5 %. What keeps it barely ringing is the fitted valve's slow fill of
+    the FAM: the same loop behind the default 1 mm orifice (a fill twice as fast) overshoots by
+    more than 15 %."""
     paper = {"m5_z20": 7.12, "m6_z20": 5.85, "m7_z20": 5.44, "m5_z15": 8.36, "m6_z15": 7.95, "m7_z15": 7.54}
     scene = load_scene(scene_path("studies/table3_fitted.yaml"))
-    got = {}
-    for case in scene.cases:
-        sim = rp.simulate(case)
-        got[case.name] = response_metrics(sim["t"], sim["x_act"], 1e-5)
+
+    def responses(**change) -> dict:
+        out = {}
+        for case in scene.cases:
+            sim = rp.simulate(with_overrides(case, **change) if change else case)
+            out[case.name] = response_metrics(sim["t"], sim["x_act"], 1e-5)
+        return out
+
+    got = responses()
     err = np.array([got[n]["wd_rad_s"] / v - 1.0 for n, v in paper.items()])
-    assert np.sqrt(np.mean(err**2)) < 0.075 and np.all(np.abs(err) < 0.12), err
+    assert np.sqrt(np.mean(err**2)) < 0.06 and np.all(np.abs(err) < 0.10), err
+    wd = {n: m["wd_rad_s"] for n, m in got.items()}
     for m in (5, 6, 7):
-        os25, os20, os15 = (got[f"m{m}_z{z}"]["overshoot_pct"] or 0.0 for z in (25, 20, 15))
-        assert 0.0 < os25 < os20 < os15, (m, os25, os20, os15)
+        assert wd[f"m{m}_z15"] > wd[f"m{m}_z20"] > wd[f"m{m}_z25"], m
+        assert 0.0 < (got[f"m{m}_z25"]["overshoot_pct"] or 0.0) <= 5.0, got[f"m{m}_z25"]
+    for z in (15, 20, 25):
+        assert wd[f"m5_z{z}"] > wd[f"m6_z{z}"] > wd[f"m7_z{z}"], z
+    fast = responses(bundle={"sonic_conductance": 1.5e-9})
+    assert all((fast[f"m{m}_z25"]["overshoot_pct"] or 0.0) > 15.0 for m in (5, 6, 7)), fast
