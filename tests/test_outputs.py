@@ -154,6 +154,18 @@ def test_a_run_on_two_workers_writes_the_bytes_of_a_serial_one(tmp_path):
     assert tree(tmp_path / "c_only")["c.png"] == serial["c.png"]
 
 
+def test_a_reader_that_leaves_stops_the_run_quietly_and_it_writes_nothing(tmp_path):
+    """famsim run | head -1: the run stops at its next line, as SIGPIPE would end it (exit 141),
+    with no traceback, and leaves no folder."""
+    p = subprocess.Popen([sys.executable, "-m", "famsim", "run", scene(tmp_path)], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline().startswith("famsim: about")
+    p.stdout.close()
+    assert p.wait(timeout=120) == 128 + signal.SIGPIPE
+    assert p.stderr.read() == ""
+    assert os.listdir(tmp_path) == ["two.yaml"]
+
+
 def test_a_rerun_replaces_its_own_folder_whole(tmp_path):
     path = scene(tmp_path, duration=0.2)
     assert famsim("run", path, cwd=tmp_path).returncode == 0

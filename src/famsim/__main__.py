@@ -1,5 +1,3 @@
-import sys
+from famsim.apps.cli import entry
 
-from famsim.apps.cli import main
-
-sys.exit(main())
+entry()

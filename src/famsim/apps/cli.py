@@ -20,12 +20,14 @@ status: 0 done (every acceptance bound held), 1 a bound or a run failed, 2 bad i
 from __future__ import annotations
 
 import argparse
+import atexit
 import dataclasses
 import os
 import signal
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 # MuJoCo chooses its offscreen GL backend at import: EGL works headless, on a CPU too (--video).
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -468,6 +470,8 @@ def main(argv: list[str] | None = None) -> int:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"famsim: error: {first}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout's reader left (famsim run | head): stop as SIGPIPE would, quietly
+        return 128 + signal.SIGPIPE
     except KeyboardInterrupt as exc:
         print("famsim: interrupted (a run writes nothing; a sweep keeps its finished runs)",
               file=sys.stderr)
@@ -477,5 +481,20 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(s, handler)
 
 
+def entry() -> NoReturn:
+    """The ``famsim`` command: :func:`main`, then an exit that skips the interpreter's teardown of
+    its modules (numba's and MuJoCo's take 0.4-0.5 s, an eighth of the main job) once every
+    command has written and closed its files and joined its workers. The atexit handlers (temp
+    folders, logging, ray) still run, and stdout and stderr are flushed."""
+    code = main()
+    atexit._run_exitfuncs()  # noqa: SLF001 -- what a normal exit runs before tearing modules down
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError):  # its reader is gone, or it is closed: nothing to keep
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

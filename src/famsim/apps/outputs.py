@@ -148,8 +148,10 @@ def check_out(out: Path, mark: Mark) -> Path:
 @contextlib.contextmanager
 def staged(out: Path, mark: Mark) -> Iterator[Path]:
     """A new hidden sibling of ``out`` to write the run into; when the block ends normally it
-    replaces ``out`` as a whole, else it is removed and ``out`` stays as it was."""
+    replaces ``out`` as a whole, else it is removed, with the folders above it made for it, and
+    ``out`` stays as it was."""
     real = check_out(out, mark)
+    made = [p for p in real.parents if not p.exists()]  # removed again if the run does not finish
     with writing(out):
         real.parent.mkdir(parents=True, exist_ok=True)
         tmp = real.with_name(f".famsim-{secrets.token_hex(4)}.tmp")  # short: any legal name of out fits
@@ -164,6 +166,9 @@ def staged(out: Path, mark: Mark) -> Iterator[Path]:
     except BaseException:
         with deferred_signals():
             shutil.rmtree(tmp, ignore_errors=True)
+            for folder in made:  # innermost first; one that something else wrote into stays
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
         raise
 
 
