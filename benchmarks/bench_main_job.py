@@ -5,6 +5,8 @@ compiled callbacks from numba's cache, simulating, metrics, files, figures). The
 Python's bytecode cache are warmed first, as a user's second run finds them (a cold cache costs a
 one-off compile, excluded as issue 11 says); PYTHONDONTWRITEBYTECODE, which some sandboxes set,
 would make every run compile famsim's ~150 modules again (~0.17 s), so the runs here unset it.
+A reference time (a fixed pure-Python loop) is printed beside: a shared VM's speed drifts by half
+over a day, so walls compare only at a like reference.
 
     python benchmarks/bench_main_job.py [--repeats 3]
 """
@@ -75,6 +77,15 @@ print(json.dumps(t))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def reference_s() -> float:
+    """Seconds of a fixed pure-Python loop (10 million additions): how fast this machine is right
+    now (a shared VM's speed varies by half over a day); compare walls only at a like value."""
+    t0, total = time.perf_counter(), 0
+    for i in range(10_000_000):
+        total += i
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -88,7 +99,7 @@ def main() -> None:
             walls["one worker"].append(_run(str(Path(tmp) / f"s{i}"), 1))
     load = "/".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"famsim run scenes/paper_table1.yaml (9 cases x 3 s, CSV + figures), {cores} cores, "
-          f"load average {load}; best of {args.repeats} taken in turn")
+          f"load average {load}; best of {args.repeats} taken in turn; reference loop {reference_s():.2f} s")
     for k, w in walls.items():
         print(f"  {k:<10} {min(w):6.2f} s wall  ({', '.join(f'{x:.2f}' for x in w)})")
     print(f"  speed-up   {min(walls['one worker']) / min(walls['all cores']):6.2f}x")
