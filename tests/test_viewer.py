@@ -1,6 +1,7 @@
 """The live viser view: scene graph, GUI handles, pacing, live knobs, robustness, replay, CLI, a
 real browser."""
 
+import dataclasses
 import math
 import os
 import signal
@@ -27,12 +28,13 @@ from famsim.apps.view.pacing import IDLE_S, MAX_LAG_S, Meter, Pacer
 from famsim.apps.view.sources import WINDOW_S, LiveSource
 from famsim.config.paths import scene_path
 from famsim.config.scene import Scene, load_scene, with_overrides
-from famsim.errors import SceneError
+from famsim.errors import FamsimError, SceneError
 from famsim.metrics import frf as est
 from famsim.metrics.loop import desired_admittance
 from famsim.metrics.response import emulation_metrics
 from famsim.model.display import GHOST_GROW, bladder_scale, display_model
 from famsim.records import COLUMNS, load_recording, save_recording
+from famsim.sim.inputs import force_at
 from famsim.sim.simulation import Simulation
 
 X_DES, X_REF, X_ACT = (COLUMNS.index(c) for c in ("x_des", "x_ref", "x_act"))
@@ -233,11 +235,14 @@ def test_admittance_record_keeps_the_last_rows_and_their_felt_forces_computed_pi
 SHORT_FRF = FrfOptions(band=(1.0, 40.0), duration=4.0)  # 1 s lead-in, 1 Hz lines: 1 settles, 2 averaged
 
 
-def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run():
-    """A multisine of 1 Hz lines after a 1 s lead-in: nothing is shown before two periods after
-    a settling one; then the panel's emulated and desired admittances, coherences and models
-    are famsim frf's on the same record, line for line."""
-    c, where = excited_case(case(ctrl="pi_ff"), SHORT_FRF, "t.yaml", "cases[0]")
+@pytest.mark.parametrize("excitation", ["pressure", "force"])
+def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run(excitation):
+    """A multisine of 1 Hz lines after a 1 s lead-in, of the FAM pressure or of a clevis force:
+    nothing is shown before two periods after a settling one; then the panel's emulated and
+    desired admittances, coherences and models are famsim frf's on the same record, line for
+    line (with a force input, the force is the reference and is felt beside the FAM's)."""
+    opts = dataclasses.replace(SHORT_FRF, input=excitation)
+    c, where = excited_case(case(ctrl="pi_ff"), opts, "t.yaml", "cases[0]")
     src = LiveSource(c)
     src.step(2500)
     b = src.bode()
@@ -265,6 +270,24 @@ def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run():
     mag, phase = bode_curves(b.analytic)
     assert mag[0] == pytest.approx(20 * math.log10(abs(desired_admittance(c, np.array([1.0]))[0])))
     assert np.all(np.diff(phase) < 0) and -180 < phase[-1] < -170  # the mass line: towards -180
+
+
+def test_a_live_change_of_a_force_input_drives_the_new_excitation():
+    """The view's knobs change a clevis-force excitation as they change a pressure one: the
+    force from the present tick on is the new input's, the ticks before stay as they were; the
+    kind of input cannot change under a running simulation."""
+    c, _ = excited_case(case(ctrl="pi_ff"), dataclasses.replace(SHORT_FRF, input="force"), "t.yaml", "cases[0]")
+    src = LiveSource(c)
+    src.step(1500)
+    before = src.sim.force.copy()
+    new = with_overrides(c, pressure={"type": "chirp"})
+    src.apply_live(new)
+    want = np.array([force_at(new.pressure, k * src.sim.dt) for k in range(len(before))])
+    np.testing.assert_array_equal(src.sim.force[:1500], before[:1500])
+    np.testing.assert_array_equal(src.sim.force[1500:], want[1500:])
+    assert not np.array_equal(want[1500:], before[1500:])
+    with pytest.raises(FamsimError, match="pressure.input: cannot change"):
+        src.sim.set_pressure(dataclasses.replace(new.pressure, input="pressure"))
 
 
 def test_bode_panel_says_what_it_needs_and_starts_over_when_the_input_changes():

@@ -28,7 +28,7 @@ import numpy as np
 
 from famsim.bridge import Measurement
 from famsim.config.scene import CaseConfig, ControllerConfig, PressureConfig, is_plugin
-from famsim.errors import DivergenceError
+from famsim.errors import DivergenceError, FamsimError
 from famsim.model.build import build_direct, build_rig, direct_rest, is_limb
 from famsim.model.limbs import qpos_names
 from famsim.model.checks import check_case
@@ -238,10 +238,16 @@ class Simulation:
     # ------------------------------------------------------------------ live changes
 
     def set_pressure(self, cfg: PressureConfig) -> None:
-        """Change the FAM pressure input from the present tick on (the viewer's live knob)."""
+        """Change the FAM pressure input (and a force input's excitation) from the present tick on
+        (the viewer's live knob). The kind of input stays the one the simulation was built with."""
+        if cfg.force_input != self.case.pressure.force_input:
+            raise FamsimError("pressure.input: cannot change while a simulation runs (it sets where "
+                              "the excitation acts); start a new one")
         self.case = dataclasses.replace(self.case, pressure=cfg)
         for k in range(self.tick, len(self.pressure)):
             self.pressure[k] = pressure_at(cfg, k * self.dt)
+            if self.force is not None:
+                self.force[k] = force_at(cfg, k * self.dt)
 
     def set_controller(self, cfg: ControllerConfig) -> None:
         """Change the position controller's type or gains now. From built-in to built-in the

@@ -1,11 +1,11 @@
 """The view's Bode panel: the admittance emulated so far, from the run's own record (docs/model.md §9.1).
 
-A source keeps the last RECORD_S / 2 to RECORD_S of the FAM pressure input, x_des and x_act,
-one row a tick (:class:`AdmittanceRecord`). Every few seconds the panel estimates from it, with famsim frf's
+A source keeps the last RECORD_S / 2 to RECORD_S of the FAM pressure input (or the clevis force
+of ``pressure.input: force``), x_des and x_act, one row a tick (:class:`AdmittanceRecord`). Every few seconds the panel estimates from it, with famsim frf's
 estimator (:func:`famsim.metrics.frf.admittance`, the pressure as the reference, on whole periods
 of the input after its lead-in and one settling period, exactly as :func:`famsim.apps.frf.run_case`
 segments a record): the emulated admittance x_act / F and the desired one x_des / F, F the FAM
-force recomputed from the record (:func:`famsim.metrics.frf.felt_force`), beside the analytic
+force (plus the external one, if that is the input) recomputed from the record (:func:`famsim.metrics.frf.felt_force`), beside the analytic
 ``1 / (m s^2 + c s + k)`` and the linear loop model's prediction (:mod:`famsim.metrics.loop`).
 Only lines whose coherence makes the estimate good to MAX_RANDOM_ERROR are shown: until there
 are two periods to average, or where the input does not excite, the panel says so instead.
@@ -30,17 +30,18 @@ from famsim.model.parameters import fam_vector
 RECORD_S = 24.0  # the record's longest span: 6 to 12 periods of the default 0.5 Hz excitation
 MIN_AVERAGES = 2  # periods averaged before anything is shown (coherence needs more than one)
 FELT_CHUNK = 200  # rows whose felt forces a live source computes at once while stepping
-_P, _X_DES, _X_ACT, _F_DES, _F_ACT = range(5)
+_P, _X_DES, _X_ACT, _F_DES, _F_ACT, _F_E = range(6)
 
 
 class AdmittanceRecord:
-    """The last ``keep`` to ``2 keep`` ticks of pressure, x_des, x_act and the FAM force at each
-    x, contiguous: when the array fills, its older half is dropped in one copy. ``first`` is the
-    tick of row 0; ``since`` the tick from which the present input and controller hold."""
+    """The last ``keep`` to ``2 keep`` ticks of pressure, x_des, x_act, the force each x felt
+    and the external force (``pressure.input: force``, else 0), contiguous: when the array
+    fills, its older half is dropped in one copy. ``first`` is the tick of row 0; ``since`` the
+    tick from which the present input and controller hold."""
 
     def __init__(self, keep: int) -> None:
         self.keep = keep
-        self.data = np.empty((2 * keep, 5))
+        self.data = np.empty((2 * keep, 6))
         self.clear()
 
     def clear(self, tick: int = 0) -> None:
@@ -56,16 +57,18 @@ class AdmittanceRecord:
     def __len__(self) -> int:
         return self.n
 
-    def append(self, p: float, x_des: float, x_act: float) -> None:
+    def append(self, p: float, x_des: float, x_act: float, f_e: float = 0.0) -> None:
         if self.n == len(self.data):
             drop = self.n - self.keep
             self.data[: self.keep] = self.data[drop: self.n]
             self.n, self.first, self._felt = self.keep, self.first + drop, max(self._felt - drop, 0)
         self.data[self.n, :3] = p, x_des, x_act
+        self.data[self.n, _F_E] = f_e
         self.n += 1
 
     def rows(self, case: CaseConfig) -> np.ndarray:
-        """The rows held, their felt forces computed up to date (only the new rows' are)."""
+        """The rows held, their felt forces computed up to date (only the new rows' are): the FAM
+        force at each x, plus the external force where the input is one (as famsim frf has it)."""
         j, n = self._felt, self.n
         if j < n:
             if self._fam is None or self._fam[0] != case:
@@ -75,6 +78,10 @@ class AdmittanceRecord:
             p = d[before:n, _P]
             d[j:n, _F_DES] = est.felt_force(case, p, d[before:n, _X_DES], prm)[j - before:]
             d[j:n, _F_ACT] = est.felt_force(case, p, d[before:n, _X_ACT], prm)[j - before:]
+            if case.pressure.force_input:
+                applied = est.applied_force(case, d[before:n, _F_E])[j - before:]
+                d[j:n, _F_DES] += applied
+                d[j:n, _F_ACT] += applied
             self._felt = n
         return self.data[:n]
 
@@ -121,8 +128,9 @@ def estimate(record: AdmittanceRecord, case: CaseConfig) -> BodeData:
     use = slice(start - record.first, start - record.first + averages * period)
     d = rows[use]
     args = (rate, period, seg.band)
-    emu = est.admittance(d[:, _P], d[:, _F_ACT], d[:, _X_ACT], *args)
-    des = est.admittance(d[:, _P], d[:, _F_DES], d[:, _X_DES], *args)
+    ref = d[:, _F_E] if case.pressure.force_input else d[:, _P]  # the excitation, as famsim frf's
+    emu = est.admittance(ref, d[:, _F_ACT], d[:, _X_ACT], *args)
+    des = est.admittance(ref, d[:, _F_DES], d[:, _X_DES], *args)
     good_emu, good_des = emu.adequate, des.adequate
     f = emu.f
     analytic, model = _models(record, case, f)

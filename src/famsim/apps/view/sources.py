@@ -173,15 +173,16 @@ class LiveSource:
 
     def step(self, n: int) -> int:
         sim, rows, metrics, record = self.sim, self.rows, self.metrics, self.record
-        pressure = sim.pressure
+        pressure, force = sim.pressure, sim.force
         for k in range(n):
             if sim.finished:
                 return k
             p = pressure[sim.tick]  # the input of the tick about to be stepped (the record's pressure)
+            f_e = 0.0 if force is None else force[sim.tick]
             row = sim.step()
             rows.append(row)
             metrics.add(row)
-            record.append(p, row[_X_DES], row[_X_ACT])
+            record.append(p, row[_X_DES], row[_X_ACT], f_e)
             if record.unfelt >= FELT_CHUNK:  # a little at a time, not all at the next estimate
                 record.rows(sim.case)
         return n
