@@ -5,8 +5,8 @@ compiled callbacks from numba's cache, simulating, metrics, files, figures). The
 Python's bytecode cache are warmed first, as a user's second run finds them (a cold cache costs a
 one-off compile, excluded as issue 11 says); PYTHONDONTWRITEBYTECODE, which some sandboxes set,
 would make every run compile famsim's ~150 modules again (~0.17 s), so the runs here unset it.
-A reference time (a fixed pure-Python loop) is printed beside: a shared VM's speed drifts by half
-over a day, so walls compare only at a like reference.
+A reference time (benchmarks/machine.py) is taken before and after each pair of runs: a shared
+VM's speed drifts, so walls compare only at a like reference.
 
     python benchmarks/bench_main_job.py [--repeats 3]
 """
@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from famsim.config.paths import scene_path
+from machine import reference_s  # benchmarks/machine.py
 
 SCENE = str(scene_path("paper_table1.yaml"))
 
@@ -77,15 +78,6 @@ print(json.dumps(t))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def reference_s() -> float:
-    """Seconds of a fixed pure-Python loop (10 million additions): how fast this machine is right
-    now (a shared VM's speed varies by half over a day); compare walls only at a like value."""
-    t0, total = time.perf_counter(), 0
-    for i in range(10_000_000):
-        total += i
-    return time.perf_counter() - t0
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -93,16 +85,18 @@ def main() -> None:
     cores = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory() as tmp:
         _run(str(Path(tmp) / "warm"), None)  # the numba disk cache
-        walls: dict[str, list[float]] = {"all cores": [], "one worker": []}
+        rows = []  # (reference before, all cores, one worker, reference after)
         for i in range(args.repeats):
-            walls["all cores"].append(_run(str(Path(tmp) / f"a{i}"), None))
-            walls["one worker"].append(_run(str(Path(tmp) / f"s{i}"), 1))
+            rows.append((reference_s(), _run(str(Path(tmp) / f"a{i}"), None),
+                         _run(str(Path(tmp) / f"s{i}"), 1), reference_s()))
     load = "/".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"famsim run scenes/paper_table1.yaml (9 cases x 3 s, CSV + figures), {cores} cores, "
-          f"load average {load}; best of {args.repeats} taken in turn; reference loop {reference_s():.2f} s")
-    for k, w in walls.items():
-        print(f"  {k:<10} {min(w):6.2f} s wall  ({', '.join(f'{x:.2f}' for x in w)})")
-    print(f"  speed-up   {min(walls['one worker']) / min(walls['all cores']):6.2f}x")
+          f"load average {load}, {args.repeats} repeats, each between two reference loops")
+    print(f"  {'reference':>10} {'all cores':>10} {'one worker':>11} {'speed-up':>9}")
+    for before, a, s, after in rows:
+        print(f"  {before:8.2f} s {a:8.2f} s {s:9.2f} s {s / a:8.2f}x   (reference after {after:.2f} s)")
+    best = min(rows, key=lambda r: r[1])
+    print(f"  best: {best[1]:.2f} s on all cores, {min(r[2] for r in rows):.2f} s on one worker")
     prof = _profile()
     total = sum(prof.values())
     print(f"\nwhere one process's {total:.2f} s go (serial, stage by stage):")

@@ -41,6 +41,7 @@ from famsim.errors import FamsimError
 from famsim.physics import callbacks
 from famsim.sim.loads import MjcfLoad
 from famsim.sim.simulation import Simulation
+from machine import reference_s  # benchmarks/machine.py
 
 CASES = (
     ("paper_table1.yaml", "m5_z1"),
@@ -133,6 +134,7 @@ def main() -> None:
     print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6} "
           f"{'floor':>6} {'c/floor':>7} {'fast h':>7} {'fast':>6} {'NRMSE':>6}")
     timings(scene_case(*CASES[0]))  # the first timings of a process run slow: not counted
+    print(f"reference loop (benchmarks/machine.py) {reference_s():.2f} s before the table")
     for scene, name in CASES:
         c = scene_case(scene, name)
         (py, cc), took = timings(c)
@@ -143,6 +145,7 @@ def main() -> None:
         print(f"{scene.removesuffix('.yaml'):<24} {c.name:<14} {T:>5.1f} {c.sim.timestep:>7.1e} "
               f"{T / py:>7.1f} {T / cc:>8.1f} {py / cc:>5.2f}x {T / bare:>6.1f} {bare / cc:>6.2f}x "
               f"{h_fast:>7.0e} {T / t_fast:>6.1f} {100 * nrmse:>5.2f}%{note}")
+    print(f"reference loop {reference_s():.2f} s after it")
 
 
 if __name__ == "__main__":
