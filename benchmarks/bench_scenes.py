@@ -131,10 +131,10 @@ def main() -> None:
           f"RTF = real-time factor of a case (simulated time / thread CPU time of Simulation.run());\n"
           f"c/py = the compiled loop's speed over the Python loop's; floor = MuJoCo's own steps of the\n"
           f"case's models (see the docstring), c/floor = the compiled case's share of it\n")
-    print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6} "
-          f"{'floor':>6} {'c/floor':>7} {'fast h':>7} {'fast':>6} {'NRMSE':>6}")
     timings(scene_case(*CASES[0]))  # the first timings of a process run slow: not counted
     print(f"reference loop (benchmarks/machine.py) {reference_s():.2f} s before the table")
+    print(f"{'scene':<24} {'case':<14} {'T (s)':>5} {'h (s)':>7} {'python':>7} {'compiled':>8} {'c/py':>6} "
+          f"{'floor':>6} {'c/floor':>7} {'fast h':>7} {'fast':>6} {'NRMSE':>6}")
     for scene, name in CASES:
         c = scene_case(scene, name)
         (py, cc), took = timings(c)
