@@ -119,6 +119,8 @@ def fast(c: CaseConfig) -> tuple[float, float, float]:
             break
         except FamsimError:  # past a stability limit of this case
             continue
+    else:
+        raise FamsimError(f"{c.name}: the fast model is stable at neither 1 ms nor 0.5 ms")
     with sim:
         x = sim.run()["x_act"]
         best = min(cpu_time(sim) for _ in range(REPEATS))

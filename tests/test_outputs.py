@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from famsim.apps import cli, outputs
+from famsim.apps import cli, outputs, plots
 from famsim.apps.outputs import MARKER, default_out, deferred_signals, safe_name
 from famsim.apps.runner import run_scene
 from famsim.config.scene import load_scene
@@ -134,15 +134,19 @@ def test_an_empty_folder_is_used(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["empty", "two.yaml"]
 
 
-def test_a_run_on_two_workers_writes_the_bytes_of_a_serial_one(tmp_path):
+def test_a_run_on_two_workers_writes_the_bytes_of_a_serial_one(tmp_path, monkeypatch):
     """Each worker draws its cases' figures on artists it made for the first one (and its panel of
-    the overview): a figure must not depend on which figures its process drew before it."""
+    the overview): a figure must not depend on which figures its process drew before it. Case c
+    alone, on fresh artists, first; then the scene on two workers (their artists made there, as
+    this process has none yet); then serially, here, c after a longer a and b."""
     path = scene(tmp_path, duration=0.3, b_duration=0.6)
     path.write_text(path.read_text() + "  - {name: c, load: {m: 6.0, k: 150.0, zeta: 1.0}, sim: {duration: 0.4}}\n")
     sc = load_scene(path)
-    run_scene(sc, tmp_path / "serial", workers=1)
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)  # two workers on a one-core runner too
+    plots._template.cache_clear()
     run_scene(sc, tmp_path / "parallel", workers=2)
     run_scene(sc, tmp_path / "c_only", cases=[sc.case("c")], workers=1)
+    run_scene(sc, tmp_path / "serial", workers=1)
     serial, parallel = tree(tmp_path / "serial"), tree(tmp_path / "parallel")
     assert sorted(serial) == [MARKER, "a.csv", "a.png", "b.csv", "b.png", "c.csv", "c.png", "overview.png",
                               "summary.json"]

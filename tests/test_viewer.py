@@ -25,7 +25,7 @@ from famsim.apps.view.buffers import DecimatingBuffer, RingBuffer
 from famsim.apps.view.gui import envelope
 from famsim.apps.view.knobs import Rejected, case_with, clean
 from famsim.apps.view.pacing import IDLE_S, MAX_LAG_S, Meter, Pacer
-from famsim.apps.view.sources import WINDOW_S, LiveSource
+from famsim.apps.view.sources import WINDOW_S, LiveSource, ReplaySource
 from famsim.config.paths import scene_path
 from famsim.config.scene import Scene, load_scene, with_overrides
 from famsim.errors import FamsimError, SceneError
@@ -236,11 +236,12 @@ SHORT_FRF = FrfOptions(band=(1.0, 40.0), duration=4.0)  # 1 s lead-in, 1 Hz line
 
 
 @pytest.mark.parametrize("excitation", ["pressure", "force"])
-def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run(excitation):
+def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run(excitation, tmp_path):
     """A multisine of 1 Hz lines after a 1 s lead-in, of the FAM pressure or of a clevis force:
     nothing is shown before two periods after a settling one; then the panel's emulated and
     desired admittances, coherences and models are famsim frf's on the same record, line for
-    line (with a force input, the force is the reference and is felt beside the FAM's)."""
+    line (with a force input, the force is the reference and is felt beside the FAM's); a replay
+    of the run shows the same."""
     opts = dataclasses.replace(SHORT_FRF, input=excitation)
     c, where = excited_case(case(ctrl="pi_ff"), opts, "t.yaml", "cases[0]")
     src = LiveSource(c)
@@ -253,6 +254,13 @@ def test_bode_panel_estimates_what_famsim_frf_estimates_from_the_same_run(excita
     src.step(10_000)
     assert src.finished
     b = src.bode()
+    path = tmp_path / "run.npz"  # a replay of the run shows the same estimate
+    save_recording(path, c, src.sim.run(), src.sim.dt)
+    replayed = ReplaySource(load_recording(path))
+    replayed.step(10_000)
+    again = replayed.bode()
+    assert again.status == b.status
+    np.testing.assert_array_equal(again.emulated, b.emulated)
     r = run_case(c, where)
     assert b.ready and b.span == (2000, 4000)
     assert b.averages == 2 == r.summary["excitation"]["periods_averaged"]

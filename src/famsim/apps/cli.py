@@ -14,7 +14,8 @@ run and view also take the external controller's ``--bridge udp://HOST:PORT``, `
 ``--bridge-timeout S``, ``--max-misses N`` and ``--bridge-wait S`` (the scene's ``bridge:``).
 
 run and sweep also take ``--expect KEY<=VALUE`` and ``--junit FILE`` (famsim.apps.gate). Exit
-status: 0 done (every acceptance bound held), 1 a bound or a run failed, 2 bad input.
+status: 0 done (every acceptance bound held), 1 a bound or a run failed, 2 bad input, 128 + N
+ended by signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, 141 stdout's reader gone).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import argparse
 import atexit
 import dataclasses
 import os
+import select
 import signal
 import sys
 import time
@@ -470,8 +472,11 @@ def main(argv: list[str] | None = None) -> int:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"famsim: error: {first}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # stdout's reader left (famsim run | head): stop as SIGPIPE would, quietly
-        return 128 + signal.SIGPIPE
+    except BrokenPipeError as exc:
+        if not _reader_gone(sys.stdout):  # another pipe broke: an error like any other
+            print(f"famsim: error: {exc}", file=sys.stderr)
+            return 1
+        return 128 + signal.SIGPIPE  # stdout's reader left (famsim run | head): stop as SIGPIPE would
     except KeyboardInterrupt as exc:
         print("famsim: interrupted (a run writes nothing; a sweep keeps its finished runs)",
               file=sys.stderr)
@@ -481,6 +486,23 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(s, handler)
 
 
+def _reader_gone(stream) -> bool:
+    """Whether ``stream`` is a pipe whose reader has closed it (the pipe then polls as an error)."""
+    try:
+        poll = select.poll()
+        poll.register(stream.fileno(), select.POLLOUT)
+    except (AttributeError, OSError, ValueError):  # no poll here, or no file behind the stream
+        return False
+    return any(events & select.POLLERR for _, events in poll.poll(0))
+
+
+def _flush(stream) -> None:
+    try:
+        stream.flush()
+    except (BrokenPipeError, ValueError):  # its reader is gone, or it is closed: nothing to keep
+        pass
+
+
 def entry() -> NoReturn:
     """The ``famsim`` command: :func:`main`, then an exit that skips the interpreter's teardown of
     its modules (numba's and MuJoCo's take 0.4-0.5 s, an eighth of the main job) once every
@@ -488,11 +510,8 @@ def entry() -> NoReturn:
     folders, logging, ray) still run, and stdout and stderr are flushed."""
     code = main()
     atexit._run_exitfuncs()  # noqa: SLF001 -- what a normal exit runs before tearing modules down
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (BrokenPipeError, ValueError):  # its reader is gone, or it is closed: nothing to keep
-            pass
+    _flush(sys.stdout)
+    _flush(sys.stderr)
     os._exit(code)
 
 

@@ -152,12 +152,13 @@ def staged(out: Path, mark: Mark) -> Iterator[Path]:
     ``out`` stays as it was."""
     real = check_out(out, mark)
     made = [p for p in real.parents if not p.exists()]  # removed again if the run does not finish
-    with writing(out):
-        real.parent.mkdir(parents=True, exist_ok=True)
-        tmp = real.with_name(f".famsim-{secrets.token_hex(4)}.tmp")  # short: any legal name of out fits
-        tmp.mkdir()
+    tmp = real.with_name(f".famsim-{secrets.token_hex(4)}.tmp")  # short: any legal name of out fits
+    ours = False
     try:
         with writing(out):
+            real.parent.mkdir(parents=True, exist_ok=True)
+            tmp.mkdir()
+            ours = True
             write_mark(tmp, mark)
         yield tmp
         check_out(out, mark)  # again: the folder may have changed while the cases ran
@@ -165,7 +166,8 @@ def staged(out: Path, mark: Mark) -> Iterator[Path]:
             _swap(tmp, real)
     except BaseException:
         with deferred_signals():
-            shutil.rmtree(tmp, ignore_errors=True)
+            if ours:
+                shutil.rmtree(tmp, ignore_errors=True)
             for folder in made:  # innermost first; one that something else wrote into stays
                 with contextlib.suppress(OSError):
                     folder.rmdir()

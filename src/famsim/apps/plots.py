@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -122,8 +123,8 @@ def _show(ax, lines: Sequence, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray
 
 
 class _CaseFigure:
-    """The case figure's artists, made once in a process and given each case's data: making the
-    axes and their ticks is 40 % of a new figure's drawing time. One thread draws it at a time."""
+    """The case figure's artists, made once in a thread (:func:`_template`) and given each case's
+    data: making the axes and their ticks is 40 % of a new figure's drawing time."""
 
     def __init__(self) -> None:
         self.fig = Figure(figsize=(7, 5.4))
@@ -150,14 +151,15 @@ class _CaseFigure:
 
 
 @functools.cache
-def _case_template() -> _CaseFigure:
-    return _CaseFigure()
+def _template(kind: type, thread: int):
+    """The artists of a figure ``kind`` for the thread ``thread``: each thread draws on its own."""
+    return kind()
 
 
 def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
     """Desired vs. actual position (as the seed's Fig. 4-6), with the error below; the legend
     above the traces, the time axis fitted to the response."""
-    _case_template().draw(rec, title, nrmse, path)
+    _template(_CaseFigure, threading.get_ident()).draw(rec, title, nrmse, path)
 
 
 TILE_IN = (4.4, 3.0)
@@ -174,8 +176,8 @@ def _pixels(fig: Figure) -> np.ndarray:
 
 
 class _Tile:
-    """One overview panel, drawn where its case ran (the workers share the overview's drawing)
-    and made once in a process, as the case figure is."""
+    """One overview panel, drawn where its case ran (the workers share the overview's drawing),
+    its artists made once in a thread as the case figure's are."""
 
     def __init__(self) -> None:
         w, h = TILE_IN
@@ -190,15 +192,10 @@ class _Tile:
         return _pixels(self.fig)
 
 
-@functools.cache
-def _tile_template() -> _Tile:
-    return _Tile()
-
-
 def overview_tile(rec: Record, title: str, nrmse: float) -> np.ndarray:
     """A case's panel of the overview figure, as RGBA pixels (small enough to come back from a
     worker process)."""
-    return _tile_template().draw(trace(rec, title, nrmse))
+    return _template(_Tile, threading.get_ident()).draw(trace(rec, title, nrmse))
 
 
 def overview_figure(tiles: Sequence[np.ndarray], scene: str, path: Path) -> None:

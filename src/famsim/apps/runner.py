@@ -13,15 +13,16 @@ one with external controllers (each binds the same port) run here, one case afte
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from famsim.apps.outputs import Mark, staged, writing
 import numpy as np
 
+from famsim.apps.outputs import Mark, staged, writing
 from famsim.apps.plots import bundle_figure, case_figure, overview_figure, overview_tile
 from famsim.apps.pool import processes
 from famsim.config.scene import CaseConfig, Scene
@@ -87,13 +88,14 @@ def run_scene(scene: Scene, out: Path, cases: list[CaseConfig] | None = None,
             results = processes(one, cases, n, ordered=True)
         else:
             results = ((case, one(case)) for case in cases)
-        for case, (entry, tile, rec) in results:
-            entries.append(entry)
-            tiles.append(tile)
-            if on_case:
-                on_case(entry)
-            if on_record:
-                on_record(case, rec, 1.0 / case.controller.rate_hz)
+        with contextlib.closing(results):  # an error here (a reader gone) stops the workers first
+            for case, (entry, tile, rec) in results:
+                entries.append(entry)
+                tiles.append(tile)
+                if on_case:
+                    on_case(entry)
+                if on_record:
+                    on_record(case, rec, 1.0 / case.controller.rate_hz)
         summary = json_safe({"scene": scene.name, "source": scene.source, "cases": entries})
         with writing(out):
             if figures:

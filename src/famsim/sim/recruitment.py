@@ -39,9 +39,10 @@ PRESSURE_TOL = 2.0 ** -40
 def pressure_for(force: float, n_fams: int, eps: float, prm: np.ndarray, p_max: float) -> float:
     """The pressure at which ``n_fams`` FAMs pull ``force`` at strain eps. Capped at p_max: above
     it the demand cannot be met. F rises with P, so the root stays bracketed; false position with
-    the Illinois step (the end that stays has its value halved) converges superlinearly, in 5-8
-    force evaluations where bisection to the same :data:`PRESSURE_TOL` took 41. Compiled: it runs
-    several times a control tick."""
+    the Illinois step (the end that stays has its value halved) converges superlinearly: about 10
+    force evaluations (a median of 9-12 on recruitment_arm, at most 27; the kappa model's blend
+    has kinks) where bisection to the same :data:`PRESSURE_TOL` took 41. Compiled: it runs several
+    times a control tick."""
     if force <= 0.0 or n_fams == 0:
         return 0.0
     lo, f_lo = 0.0, n_fams * fam.fam_force(0.0, eps, prm) - force

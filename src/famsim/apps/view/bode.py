@@ -1,12 +1,14 @@
 """The view's Bode panel: the admittance emulated so far, from the run's own record (docs/model.md §9.1).
 
 A source keeps the last RECORD_S / 2 to RECORD_S of the FAM pressure input (or the clevis force
-of ``pressure.input: force``), x_des and x_act, one row a tick (:class:`AdmittanceRecord`). Every few seconds the panel estimates from it, with famsim frf's
-estimator (:func:`famsim.metrics.frf.admittance`, the pressure as the reference, on whole periods
-of the input after its lead-in and one settling period, exactly as :func:`famsim.apps.frf.run_case`
-segments a record): the emulated admittance x_act / F and the desired one x_des / F, F the FAM
-force (plus the external one, if that is the input) recomputed from the record (:func:`famsim.metrics.frf.felt_force`), beside the analytic
-``1 / (m s^2 + c s + k)`` and the linear loop model's prediction (:mod:`famsim.metrics.loop`).
+of ``pressure.input: force``), x_des and x_act, one row a tick (:class:`AdmittanceRecord`).
+Every few seconds the panel estimates from it, with famsim frf's estimator
+(:func:`famsim.metrics.frf.admittance`, the input as the reference, on whole periods of it after
+its lead-in and one settling period, exactly as :func:`famsim.apps.frf.run_case` segments a
+record): the emulated admittance x_act / F and the desired one x_des / F, F the FAM force (plus
+the external one, if that is the input) recomputed from the record
+(:func:`famsim.metrics.frf.felt_force`), beside the analytic ``1 / (m s^2 + c s + k)`` and the
+linear loop model's prediction (:mod:`famsim.metrics.loop`).
 Only lines whose coherence makes the estimate good to MAX_RANDOM_ERROR are shown: until there
 are two periods to average, or where the input does not excite, the panel says so instead.
 

@@ -21,6 +21,7 @@ from famsim.config.scene import CaseConfig
 from famsim.metrics.linear import linearized
 from famsim.metrics.response import RunningNrmse, response_metrics
 from famsim.records import COLUMNS
+from famsim.sim.inputs import force_at
 from famsim.sim.simulation import Simulation
 
 WINDOW_S = 3.0  # plot window
@@ -237,6 +238,9 @@ class ReplaySource:
         self._window = round(WINDOW_S / self._dt) + 1
         self.metrics = _Metrics()
         self.record = AdmittanceRecord(round(0.5 * RECORD_S / self._dt))
+        p = self.case.pressure  # a clevis-force input: the force of each tick, as the run had it
+        self._force = (np.array([force_at(p, k * self._dt) for k in range(len(self.data))]) if p.force_input
+                       else np.zeros(len(self.data)))
         self.tick = 0
         self._fed = 0  # rows the metrics have seen: 0 .. _fed - 1
         self._catch_up()
@@ -263,11 +267,11 @@ class ReplaySource:
             self.metrics.reset()
             self.record.clear()
             self._fed = 0
-        pressure = self.recording["pressure"]
+        pressure, force = self.recording["pressure"], self._force
         for k in range(self._fed, self.tick + 1):
             row = self.data[k]
             self.metrics.add(row)
-            self.record.append(float(pressure[k]), row[_X_DES], row[_X_ACT])
+            self.record.append(float(pressure[k]), row[_X_DES], row[_X_ACT], float(force[k]))
         self._fed = self.tick + 1
 
     def step(self, n: int) -> int:
