@@ -225,6 +225,20 @@ def test_work_past_the_limit_needs_yes(tmp_path, capsys, monkeypatch):
     assert (tmp_path / "out" / "summary.json").is_file()
 
 
+@pytest.mark.parametrize("where, problem", [
+    ("nowhere/run.mp4", "cannot write: the folder {tmp}/nowhere/ does not exist"),
+    (".", "is a folder; name the video file, e.g. run.mp4")])
+def test_a_video_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys, where, problem):
+    """The video is made after the run: a target famsim could not write is refused first, with
+    one line, exit 2 and no run folder."""
+    scene = tmp_path / "s.yaml"
+    scene.write_text("cases: [{name: a, sim: {duration: 0.2}}]\n")
+    target = tmp_path / where
+    rc, line = run_cli(capsys, "run", scene, "--video", target, "--out", tmp_path / "out")
+    assert rc == 2 and not (tmp_path / "out").exists()
+    assert line == f"famsim: error: {target}: {problem.format(tmp=tmp_path)}"
+
+
 def test_a_sweep_grid_of_millions_is_refused_before_it_is_expanded(tmp_path, capsys):
     scene = tmp_path / "s.yaml"
     scene.write_text("cases: [{name: a, sim: {duration: 0.2}}, {name: b, sim: {duration: 0.2}}]\n")

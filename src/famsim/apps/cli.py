@@ -157,6 +157,18 @@ def _waiting(cases: list[CaseConfig]) -> None:
             return
 
 
+def _check_video(target: Path) -> None:
+    """Where ``--video`` writes must be a writable folder, known before the run (the video is made
+    after it)."""
+    folder = target.parent
+    if not folder.is_dir():
+        raise OutputError(str(target), f"cannot write: the folder {folder}/ does not exist")
+    if not os.access(folder, os.W_OK):
+        raise OutputError(str(target), "cannot write: permission denied")
+    if target.is_dir():
+        raise OutputError(str(target), "is a folder; name the video file, e.g. run.mp4")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scene = _load(args.scene)
     cases = [scene.case(args.case)] if args.case else list(scene.cases)
@@ -164,6 +176,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     cases = gate.with_bounds(cases, args.expect)
     out = Path(args.out) if args.out else default_out(scene.name, args.case, args.controller, *(args.set or []))
     check_out(out, run_mark(scene, cases))  # before any work: a refused folder costs no wait
+    if args.video:
+        _check_video(Path(args.video))
     print(f"famsim: {check_run(scene, cases, args.yes)}")
     print(f"famsim: {scene.name} ({len(cases)} case{'s' * (len(cases) != 1)}) -> {out}/")
     _waiting(cases)
