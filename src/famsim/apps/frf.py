@@ -43,7 +43,7 @@ from famsim.metrics.loop import (OperatingPoint, desired_admittance, desired_exc
 from famsim.metrics.summary import json_safe, load_title
 from famsim.model.build import is_limb
 from famsim.model.checks import check_case
-from famsim.sim.inputs import force_at
+from famsim.sim.inputs import force_ticks
 from famsim.sim.simulation import Simulation
 
 DEFAULT_BAND = (0.5, 50.0)  # Hz
@@ -223,7 +223,7 @@ def run_case(case: CaseConfig, amp_src: tuple[str, str] = ("--amplitude", "")) -
     args = (rate, period, band)
     ref, felt_des, felt_act = pressure, est.felt_force(case, pressure, x_des), est.felt_force(case, pressure, x_act)
     if p.force_input:  # F_e the reference; the force through the load-cell path, FAM + F_e
-        ref = np.array([force_at(p, k / rate) for k in range(len(pressure))])
+        ref = force_ticks(p, 1.0 / rate, len(pressure))  # as the run applied it
         felt_des, felt_act = felt_des + est.applied_force(case, ref), felt_act + est.applied_force(case, ref)
     desired = est.admittance(ref[use], felt_des[use], x_des[use], *args)
     emulated = est.admittance(ref[use], felt_act[use], x_act[use], *args)

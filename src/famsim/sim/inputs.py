@@ -46,6 +46,12 @@ def force_at(cfg: PressureConfig, t: float) -> float:
     return cfg.force_amplitude * excitation(cfg, tau)
 
 
+def force_ticks(cfg: PressureConfig, dt: float, n: int) -> np.ndarray:
+    """F_e held over each of ``n`` control ticks of ``dt`` (:func:`force_at` at their starts): the
+    force a run applies, and what a record of it is analysed against."""
+    return np.array([force_at(cfg, k * dt) for k in range(n)])
+
+
 def excitation(cfg: PressureConfig, tau: float) -> float:
     """The unit-peak excitation at ``tau`` s after the lead-in, periodic in 1/f1:
 

@@ -40,7 +40,7 @@ from famsim.physics import callbacks
 from famsim.records import COLUMNS, Record
 from famsim.sim import compiled as compiled_loop, recruitment
 from famsim.sim.control import PositionController, make_controller
-from famsim.sim.inputs import force_at, pressure_at
+from famsim.sim.inputs import force_at, force_ticks, pressure_at
 from famsim.sim.loads import Load, PluginTwin, emulated_load, plugin_load
 from famsim.sim.sensors import LoadCell, Lvdt, load_cell_tare
 from famsim.sim.task import JointTask
@@ -128,7 +128,7 @@ class Simulation:
         # (xfrc_applied: no model element, so no MJCF default can reach it); the load cell reads it
         self.force = None
         if case.pressure.force_input:
-            self.force = np.array([force_at(case.pressure, k * self.dt) for k in range(n)])
+            self.force = force_ticks(case.pressure, self.dt, n)
             self._clevis, self._mass = self.rig_model.body("clevis").id, self.direct_model.body("mass").id
         # Last: an external controller binds its port here (close() releases it).
         self.controller = make_controller(case, self.cyl, self.dt, key=f"{case.name}.controller.type")

@@ -21,7 +21,7 @@ from famsim.config.scene import CaseConfig
 from famsim.metrics.linear import linearized
 from famsim.metrics.response import RunningNrmse, response_metrics
 from famsim.records import COLUMNS
-from famsim.sim.inputs import force_at
+from famsim.sim.inputs import force_ticks
 from famsim.sim.simulation import Simulation
 
 WINDOW_S = 3.0  # plot window
@@ -239,8 +239,7 @@ class ReplaySource:
         self.metrics = _Metrics()
         self.record = AdmittanceRecord(round(0.5 * RECORD_S / self._dt))
         p = self.case.pressure  # a clevis-force input: the force of each tick, as the run had it
-        self._force = (np.array([force_at(p, k * self._dt) for k in range(len(self.data))]) if p.force_input
-                       else np.zeros(len(self.data)))
+        self._force = force_ticks(p, self._dt, len(self.data)) if p.force_input else np.zeros(len(self.data))
         self.tick = 0
         self._fed = 0  # rows the metrics have seen: 0 .. _fed - 1
         self._catch_up()
