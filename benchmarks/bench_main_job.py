@@ -45,7 +45,7 @@ def _profile() -> dict[str, float]:
 import json, sys, time
 t0 = time.perf_counter()
 from famsim.apps import cli  # everything `famsim run` imports
-from famsim.apps.plots import case_figure, overview_figure, overview_tile
+from famsim.apps.plots import case_figure, overview_figure, overview_tile, trace
 from famsim.config.scene import load_scene
 from famsim.metrics.summary import case_summary, load_title
 from famsim.physics import callbacks
@@ -63,8 +63,9 @@ for case in scene.cases:
         rec = sim.run()
     t1 = time.perf_counter(); e = case_summary(case, rec); t2 = time.perf_counter()
     write_csv(rec, sys.argv[2] + "/c.csv"); t3 = time.perf_counter()
-    case_figure(rec, load_title(case), e["emulation"]["nrmse"], sys.argv[2] + "/c.png"); t4 = time.perf_counter()
-    tiles.append(overview_tile(rec, load_title(case), e["emulation"]["nrmse"])); t5 = time.perf_counter()
+    tr = trace(rec, load_title(case), e["emulation"]["nrmse"])
+    case_figure(rec, tr, sys.argv[2] + "/c.png"); t4 = time.perf_counter()
+    tiles.append(overview_tile(tr)); t5 = time.perf_counter()
     t["simulate"] += t1 - t0; t["metrics"] += t2 - t1; t["CSV"] += t3 - t2; t["case figures"] += t4 - t3
     t["overview panels"] += t5 - t4
 t0 = time.perf_counter(); overview_figure(tiles, scene.name, sys.argv[2] + "/o.png")

@@ -140,13 +140,12 @@ class _CaseFigure:
         self.ax_err.set_xlabel("t (s)")
         self.ax_err.grid(alpha=0.3)
 
-    def draw(self, rec: Record, title: str, nrmse: float, path: Path) -> None:
-        tr = trace(rec, title, nrmse)
+    def draw(self, rec: Record, tr: Trace, path: Path) -> None:
         t_ref, x_ref = thin(rec["t"], 1e3 * rec["x_ref"])
         _show(self.ax, self.lines, (tr.t, tr.t, t_ref), (1e3 * tr.x_des, 1e3 * tr.x_act, x_ref), tr.end)
         t_err, err = thin(rec["t"], 1e3 * (rec["x_act"] - rec["x_des"]))
         _show(self.ax_err, [self.err], [t_err], [err], tr.end)
-        self.title.set_text(f"{title}   NRMSE {100 * nrmse:.2f} %")
+        self.title.set_text(f"{tr.title}   NRMSE {100 * tr.nrmse:.2f} %")
         _save(self.fig, path, 110)
 
 
@@ -156,10 +155,10 @@ def _template(kind: type, thread: int):
     return kind()
 
 
-def case_figure(rec: Record, title: str, nrmse: float, path: Path) -> None:
-    """Desired vs. actual position (as the seed's Fig. 4-6), with the error below; the legend
-    above the traces, the time axis fitted to the response."""
-    _template(_CaseFigure, threading.get_ident()).draw(rec, title, nrmse, path)
+def case_figure(rec: Record, tr: Trace, path: Path) -> None:
+    """Desired vs. actual position (as the seed's Fig. 4-6; ``tr`` the record's :func:`trace`),
+    with the error below; the legend above the traces, the time axis fitted to the response."""
+    _template(_CaseFigure, threading.get_ident()).draw(rec, tr, path)
 
 
 TILE_IN = (4.4, 3.0)
@@ -192,10 +191,10 @@ class _Tile:
         return _pixels(self.fig)
 
 
-def overview_tile(rec: Record, title: str, nrmse: float) -> np.ndarray:
-    """A case's panel of the overview figure, as RGBA pixels (small enough to come back from a
-    worker process)."""
-    return _template(_Tile, threading.get_ident()).draw(trace(rec, title, nrmse))
+def overview_tile(tr: Trace) -> np.ndarray:
+    """A case's panel of the overview figure (``tr`` its record's :func:`trace`), as RGBA pixels
+    (small enough to come back from a worker process)."""
+    return _template(_Tile, threading.get_ident()).draw(tr)
 
 
 def overview_figure(tiles: Sequence[np.ndarray], scene: str, path: Path) -> None:

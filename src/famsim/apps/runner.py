@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from famsim.apps.outputs import Mark, staged, writing
-from famsim.apps.plots import bundle_figure, case_figure, overview_figure, overview_tile
+from famsim.apps.plots import bundle_figure, case_figure, overview_figure, overview_tile, trace
 from famsim.apps.pool import processes
 from famsim.config.scene import CaseConfig, Scene
 from famsim.metrics.summary import case_summary, json_safe, load_title
@@ -44,17 +44,17 @@ def run_case(case: CaseConfig, tmp: Path, out: Path, figures: bool, record: bool
     with Simulation(case) as sim:  # an external controller's port is freed for the next case
         rec = sim.run()
     entry = case_summary(case, rec)
-    nrmse = entry["emulation"]["nrmse"]
     title = load_title(case)
+    tr = trace(rec, title, entry["emulation"]["nrmse"])  # what both of its position figures draw
     with writing(out):
         if record:  # states for `famsim view --replay`
             save_recording(tmp / f"{case.name}.npz", case, rec, sim.dt)
         write_csv(rec, tmp / f"{case.name}.csv")
         if figures:
-            case_figure(rec, title, nrmse, tmp / f"{case.name}.png")
+            case_figure(rec, tr, tmp / f"{case.name}.png")
             if rec.mu_pressure is not None:
                 bundle_figure(rec, title, rec.energy, tmp / f"{case.name}_bundle.png")
-    tile = overview_tile(rec, title, nrmse) if figures else None
+    tile = overview_tile(tr) if figures else None
     return entry, tile, rec if keep else None
 
 
