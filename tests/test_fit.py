@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import warnings
 
 import numpy as np
 import pytest
@@ -115,6 +117,21 @@ def test_a_key_the_data_cannot_see_is_reported_unidentified(tmp_path):
     assert res.value[0] == pytest.approx(6.2e-8, rel=0.01)
 
 
+def test_an_estimate_of_zero_at_its_bound_is_reported_in_its_own_units():
+    """A delay that the data push to its bound of 0 has no relative interval: the report gives
+    the half-width in the key's units (it divided by zero)."""
+    def ev(points):  # p0 -> 1.00005; p1 wants -1e-3, held at its bound 0
+        return [np.array([p[0] - 1.0, p[1] + 1e-3, p[0] - 1.0001, p[1] + 1.1e-3]) for p in points]
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = solve.least_squares(ev, ["a", "delay"], np.array([2.0, 0.5]), [0.1, 0.0], [10.0, 1.0])
+    assert abs(res.value[0] - 1.00005) < 1e-6 and res.value[1] == 0.0
+    why = res.unidentified["delay"]
+    assert re.fullmatch(r"95 % interval \+-[0-9.e-]+; at a bound", why), why
+    assert "a" not in res.unidentified
+
+
 def test_cli_fit_writes_a_runnable_scene_and_a_failed_fit_exits_1(tmp_path, capsys):
     case = with_overrides(_base(1.0), valve={"c_v": 6.0e-8})
     write_csv(Simulation(case).run(), tmp_path / "rig.csv")  # famsim's own CSV: read with no spec
@@ -149,13 +166,12 @@ def test_cli_compare_scores_a_replay_of_the_scene_itself(tmp_path, capsys):
 
 def test_table3_by_the_fitted_loop():
     """The study's fit (examples/study_table3_fit.py -> scenes/studies/table3_fitted.yaml): the
-    six damped frequencies of the paper's Table 3 within 6 % rms (the issue asks 5 %: no model
-    whose omega_d depends on the load's damping c alone gets below 4.6 %, README "Table 3
-    fitted"), each within 10 %, falling with m and with zeta as the paper's do; zeta = 25, which
-    the paper found "difficult to obtain because it was so heavily damped", barely rings: it
-    overshoots, by at most 5 %. What keeps it barely ringing is the fitted valve's slow fill of
-    the FAM: the same loop behind the default 1 mm orifice (a fill twice as fast) overshoots by
-    more than 15 %."""
+    six damped frequencies of the paper's Table 3 within 5 % rms, each within 8 %, falling with m
+    and with zeta as the paper's do; zeta = 25, which the paper found "difficult to obtain because
+    it was so heavily damped", barely rings: it overshoots, by at most 5 %. Both fitted keys
+    matter: the same FAM under a loop three times as fast does not ring at all (the loads are
+    overdamped), and the Table 1 FAM's blocked-force fit (Meller's, the start) under the fitted
+    loop is too soft (omega_d more than 10 % rms off)."""
     paper = {"m5_z20": 7.12, "m6_z20": 5.85, "m7_z20": 5.44, "m5_z15": 8.36, "m6_z15": 7.95, "m7_z15": 7.54}
     scene = load_scene(scene_path("studies/table3_fitted.yaml"))
 
@@ -166,14 +182,20 @@ def test_table3_by_the_fitted_loop():
             out[case.name] = response_metrics(sim["t"], sim["x_act"], 1e-5)
         return out
 
+    def errors(got: dict) -> np.ndarray:
+        return np.array([got[n]["wd_rad_s"] / v - 1.0 for n, v in paper.items()])
+
     got = responses()
-    err = np.array([got[n]["wd_rad_s"] / v - 1.0 for n, v in paper.items()])
-    assert np.sqrt(np.mean(err**2)) < 0.06 and np.all(np.abs(err) < 0.10), err
+    err = errors(got)
+    assert np.sqrt(np.mean(err**2)) < 0.05 and np.all(np.abs(err) < 0.08), err
     wd = {n: m["wd_rad_s"] for n, m in got.items()}
     for m in (5, 6, 7):
         assert wd[f"m{m}_z15"] > wd[f"m{m}_z20"] > wd[f"m{m}_z25"], m
         assert 0.0 < (got[f"m{m}_z25"]["overshoot_pct"] or 0.0) <= 5.0, got[f"m{m}_z25"]
     for z in (15, 20, 25):
         assert wd[f"m5_z{z}"] > wd[f"m6_z{z}"] > wd[f"m7_z{z}"], z
-    fast = responses(bundle={"sonic_conductance": 1.5e-9})
-    assert all((fast[f"m{m}_z25"]["overshoot_pct"] or 0.0) > 15.0 for m in (5, 6, 7)), fast
+    case = scene.cases[0]
+    fast = responses(controller={"kp": 3.0 * case.controller.kp})
+    assert all(m["wd_rad_s"] is None and not m["overshoot_pct"] for m in fast.values()), fast
+    meller = responses(fam={"f_fit": (6.239e-4, case.fam.f_fit[1])})
+    assert np.sqrt(np.mean(errors(meller) ** 2)) > 0.10
