@@ -9,19 +9,22 @@ With a fast position loop the Table 2 loads (zeta = 15-25) are overdamped on thi
 loop rings, since the FAM (a stiff spring) pulls on a piston that follows x_ref late and a late
 spring is negative damping (docs/model.md §9).
 
-The FAM is the paper's own model (eq. 13-15, ``fam.model: kappa``) on the Fig. 7 geometry, whose
-coefficients the paper took from another FAM and says differ from the experiment's. famsim fit's
-solver identifies the proportional gain ``controller.kp`` and the slope of the blocked-force fit,
-``fam.f_fit[0]`` (eq. 15): at the operating point, near the free strain, the FAM's stiffness is
-proportional to its blocked force. The data are the six omega_d of Table 3, each read from the
-emulated step response by famsim's own step metrics, and the paper's remark on zeta = 25,
-"difficult to obtain because it was so heavily damped": a zeta = 25 response *barely rings* when
-it overshoots by at most BARELY_PCT (5 %); what it overshoots beyond that is a residual, 1 % of
-overshoot weighing as RINGING_WEIGHT % of omega_d (a soft constraint).
+The FAM is the paper's own model (eq. 13-15, ``fam.model: kappa``) with the Fig. 7 FAM's length
+and braid angle (the model has no radius), whose coefficients the paper took from another FAM and
+says differ from the experiment's. famsim fit's solver identifies the proportional gain
+``controller.kp`` and the slope of the blocked-force fit, ``fam.f_fit[0]`` (eq. 15): with the
+free-strain fit held (Meller's), the FAM's stiffness at any strain is proportional to its blocked
+force, so what the data pin is the stiffness at the operating point. The data are the six
+omega_d of Table 3, each read from the emulated step response by famsim's own step metrics, and
+the paper's remark on zeta = 25, "difficult to obtain because it was so heavily damped": a
+zeta = 25 response *barely rings* when it overshoots by at most BARELY_PCT (5 %); what it
+overshoots beyond that is a residual, 1 % of overshoot weighing as RINGING_WEIGHT % of omega_d
+(a soft constraint; the test checks that zeta = 25 does ring).
 
 What the data cannot decide: a transport delay in the loop adds the lag a slower gain would, so
-the fit is made again with the delay held at each of DELAYS_MS (the profile). It fits as well at
-each, with another gain and another FAM: Table 3 gives the loop's phase at omega_d, not its gain.
+the fit is made again with the delay held at each of DELAYS_MS (the profile; each starts where the
+previous ended). omega_d fits as well at each, with another gain and another FAM: Table 3 gives
+the loop's phase at omega_d, not its gain.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ from famsim.physics import fam as fm  # noqa: E402
 from famsim.physics import hydraulics as hy  # noqa: E402
 from outputs import ROOT, publish, readme_flag  # noqa: E402  (examples/outputs.py)
 
-PAPER_TABLE3 = {"m5_z20": 7.12, "m6_z20": 5.85, "m7_z20": 5.44, "m5_z15": 8.36, "m6_z15": 7.95, "m7_z15": 7.54}
+PAPER_TABLE3 = {"m5_z20": 7.12, "m6_z20": 5.85, "m7_z20": 5.44,
+                "m5_z15": 8.36, "m6_z15": 7.95, "m7_z15": 7.54}
 KEYS = "controller.kp=20:2000,fam.f_fit[0]=2e-4:3e-3"
 BARELY_PCT = 5.0  # a zeta = 25 response that overshoots by at most this barely rings
 RINGING_WEIGHT = 20.0  # 1 % of overshoot beyond BARELY_PCT weighs as a 20 % error of omega_d
@@ -84,6 +88,7 @@ def _residual(args: tuple[str, tuple, float]) -> float:
 
 
 def _rms(cases: dict) -> float:
+    """omega_d's rms relative error over Table 3; a case that does not ring counts as 100 %."""
     err = [cases[n]["wd_rad_s"] / w - 1.0 if cases[n]["wd_rad_s"] else 1.0 for n, w in PAPER_TABLE3.items()]
     return float(np.sqrt(np.mean(np.square(err))))
 
@@ -117,22 +122,27 @@ def main() -> None:
     fitted = [replay.with_values(c, keys, res.value) for c in scene.cases]
     p = case0.pressure.value
     blocked = {"start": fm.f_fit(p, *case0.fam.f_fit), "fitted": fm.f_fit(p, *fitted[0].fam.f_fit)}
-    k_fam = {c.name: fm.fam_stiffness(p, cases[c.name]["x_ss"] / c.fam.L0, fam_vector(c)) for c in fitted}
+    k_fam = {c.name: fm.fam_stiffness(p, cases[c.name]["x_ss"] / c.fam.L0, fam_vector(c))
+             for c in fitted if cases[c.name]["x_ss"] is not None}
     kp = res.value[0]
-    print(f"\nomega_d rms error {100 * _rms(cases):.2f} % (six cases); loop bandwidth kp g_v = {kp * gain:.2f} rad/s "
-          f"(g_v {gain:.4f} m/s per V); blocked force at {p / 1e3:.2f} kPa {blocked['fitted']:.1f} N "
-          f"(start {blocked['start']:.1f} N); FAM stiffness at the operating point "
-          f"{min(k_fam.values()):.0f}-{max(k_fam.values()):.0f} N/m")
+    print(f"\nomega_d rms error {100 * _rms(cases):.2f} % (six cases); loop bandwidth kp g_v = "
+          f"{kp * gain:.2f} rad/s (g_v {gain:.4f} m/s per V); blocked force at {p / 1e3:.2f} kPa "
+          f"{blocked['fitted']:.1f} N (start {blocked['start']:.1f} N); FAM stiffness at the operating "
+          f"point {min(k_fam.values()):.0f}-{max(k_fam.values()):.0f} N/m")
+    print(f"solver: {res.status} after {res.iterations} iterations ({res.evaluations} rollouts, "
+          f"{res.wall_s:.0f} s); converged: {res.converged}" + ("" if res.converged else
+          " (a Gauss-Newton step predicts a gain the piecewise cost does not give)"))
     for i, n in enumerate(res.names):
         lo, hi = res.ci95[i]
-        print(f"  {n:22} {res.value[i]:10.4g}  95 %: {lo:10.4g} .. {hi:10.4g}  {res.unidentified.get(n, 'identified')}")
+        print(f"  {n:22} {res.value[i]:10.4g}  95 %: {lo:10.4g} .. {hi:10.4g}  "
+              f"{res.unidentified.get(n, 'identified')}")
     print(f"{'case':8} {'wd sim':>7} {'paper':>6} {'error':>7} {'OS %':>6}")
     for c in scene.cases:
         m, w = cases[c.name], PAPER_TABLE3.get(c.name)
         wd = m["wd_rad_s"]
         e = "-" if w is None or wd is None else f"{100 * (wd / w - 1):+.1f} %"
-        print(f"{c.name:8} {'-' if wd is None else f'{wd:.2f}':>7} {'-' if w is None else f'{w:.2f}':>6} {e:>7} "
-              f"{m['overshoot_pct'] or 0.0:6.1f}")
+        shown = (f"{wd:.2f}" if wd is not None else "-", f"{w:.2f}" if w is not None else "-")
+        print(f"{c.name:8} {shown[0]:>7} {shown[1]:>6} {e:>7} {m['overshoot_pct'] or 0.0:6.1f}")
     profile = [{"delay_ms": d, "wd_rms_error": _rms(cs), "kp": float(r.value[0]), "f_fit0": float(r.value[1]),
                 "loop_bandwidth_rad_s": float(r.value[0] * gain),
                 "blocked_force_N": fm.f_fit(p, r.value[1], case0.fam.f_fit[1]),
@@ -140,26 +150,28 @@ def main() -> None:
                 "converged": r.converged} for d, r, cs in fits]
     print("\nwhat Table 3 cannot decide (the same fit with the delay held):")
     for q in profile:
-        print(f"  delay {q['delay_ms']:4.0f} ms: omega_d rms {100 * q['wd_rms_error']:.2f} %, kp {q['kp']:.0f} V/m "
+        print(f"  delay {q['delay_ms']:4.0f} ms: omega_d rms {100 * q['wd_rms_error']:.2f} %, "
+              f"kp {q['kp']:.0f} V/m "
               f"({q['loop_bandwidth_rad_s']:.1f} rad/s), blocked force {q['blocked_force_N']:.0f} N, "
-              "zeta = 25 overshoot "
-              + " / ".join(f"{o:.1f}" for o in q["z25_overshoot_pct"]) + " %")
-    doc = {**res.as_dict(), "wd_rms_error": _rms(cases), "loop_bandwidth_rad_s": kp * gain, "valve_gain_m_s_V": gain,
+              "zeta = 25 overshoot " + " / ".join(f"{o:.1f}" for o in q["z25_overshoot_pct"]) + " %")
+    doc = {**res.as_dict(), "wd_rms_error": _rms(cases), "loop_bandwidth_rad_s": kp * gain,
+           "valve_gain_m_s_V": gain,
            "blocked_force_N": blocked, "fam_stiffness_N_m": k_fam, "barely_ringing_pct": BARELY_PCT,
            "ringing_weight": RINGING_WEIGHT, "delay_profile": profile,
            "cases": {n: {"wd_rad_s": r["wd_rad_s"], "overshoot_pct": r["overshoot_pct"],
                          "paper_wd_rad_s": PAPER_TABLE3.get(n)} for n, r in cases.items()}}
     (out / "fit.json").write_text(json.dumps(doc, indent=2))
     (out / "table3_fitted.yaml").write_text(fitted_scene(scene, keys, res.value))
-    _figure(scene, cases, res, kp * gain, blocked["fitted"], profile, out / "study_table3_fit.png")
+    _figure(scene, cases, res, kp * gain, blocked["fitted"], k_fam, profile, out / "study_table3_fit.png")
     publish(out / "study_table3_fit.png", readme)
     if readme:
         shutil.copyfile(out / "table3_fitted.yaml", SCENE.with_name("table3_fitted.yaml"))
         print(f"wrote {SCENE.with_name('table3_fitted.yaml')}")
 
 
-def _figure(scene, cases: dict, res, bandwidth: float, blocked: float, profile: list, path) -> None:
-    fig, (ax, ax2, ax3) = plt.subplots(1, 3, figsize=(14.5, 4.4), gridspec_kw={"width_ratios": [1.3, 1, 1]})
+def _figure(scene, cases: dict, res, bandwidth: float, blocked: float, k_fam: dict, profile: list,
+            path) -> None:
+    fig, (ax, ax2, ax3) = plt.subplots(1, 3, figsize=(13.5, 4.9), gridspec_kw={"width_ratios": [1.3, 1, 1]})
     for zeta, colour in ((15, "C2"), (20, "C3"), (25, "C4")):
         sel = [c.name for c in scene.cases if c.name.endswith(f"z{zeta}")]
         m = [int(n[1]) for n in sel]
@@ -168,19 +180,21 @@ def _figure(scene, cases: dict, res, bandwidth: float, blocked: float, profile: 
         if zeta != 25:
             ax.plot(m, [PAPER_TABLE3[n] for n in sel], "^:", color=colour, ms=9,
                     label=f"\u03b6 = {zeta}: paper's Table 3")
-        ax2.plot(m, [cases[n]["overshoot_pct"] or 0.0 for n in sel], "o-", color=colour, label=f"\u03b6 = {zeta}")
+        ax2.plot(m, [cases[n]["overshoot_pct"] or 0.0 for n in sel], "o-", color=colour,
+                 label=f"\u03b6 = {zeta}")
     ax2.axhline(BARELY_PCT, color="0.5", ls=":", lw=1)
-    ax2.text(7.0, BARELY_PCT, f" barely ringing: \u2264 {BARELY_PCT:.0f} %", fontsize=7, va="bottom", ha="right",
-             color="0.4")
+    ax2.text(7.0, BARELY_PCT, f" barely ringing: \u2264 {BARELY_PCT:.0f} %", fontsize=8, va="bottom",
+             ha="right", color="0.4")
     ax.set_xlabel("m_des (kg)")
     ax.set_ylabel("damped natural frequency \u03c9d (rad/s)")
-    ax.set_title(f"fitted: kp {res.value[0]:.0f} V/m (loop {bandwidth:.1f} rad/s), FAM blocked force "
-                 f"{blocked:.0f} N at 30 psi;\n\u03c9d rms error {100 * _rms(cases):.1f} %", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_title(f"fitted: kp {res.value[0]:.0f} V/m (loop {bandwidth:.1f} rad/s), FAM "
+                 f"{min(k_fam.values()) / 1e3:.1f}-{max(k_fam.values()) / 1e3:.1f} kN/m\n(blocked force "
+                 f"{blocked:.0f} N at 30 psi); \u03c9d rms error {100 * _rms(cases):.1f} %", fontsize=10)
+    ax.legend(fontsize=8)
     ax2.set_xlabel("m_des (kg)")
     ax2.set_ylabel("overshoot of the emulated response (%)")
-    ax2.set_title("how much each response rings (paper: \u03b6 = 25 barely)", fontsize=9)
-    ax2.legend(fontsize=7)
+    ax2.set_title("how much each response rings (paper: \u03b6 = 25 barely)", fontsize=10)
+    ax2.legend(fontsize=8)
     for a in (ax, ax2):
         a.set_xticks([5, 6, 7])
         a.grid(alpha=0.3)
@@ -192,12 +206,18 @@ def _figure(scene, cases: dict, res, bandwidth: float, blocked: float, profile: 
     ax3.grid(alpha=0.3)
     ax4 = ax3.twinx()
     ax4.plot(d, [q["loop_bandwidth_rad_s"] for q in profile], "s--", color="C0", label="fitted loop (rad/s)")
-    ax4.plot(d, [q["blocked_force_N"] / 10 for q in profile], "d--", color="C1", label="fitted blocked force (10 N)")
+    ax4.plot(d, [q["blocked_force_N"] / 10 for q in profile], "d--", color="C1",
+             label="fitted blocked force at 30 psi \u00f7 10 (N)")
     ax4.set_ylim(0, 20)
-    ax4.set_ylabel("fitted loop kp g_v (rad/s); blocked force (10 N)")
+    ax4.set_ylabel("fitted loop kp g_v (rad/s); blocked force \u00f7 10 (N)")
     lines = ax3.get_lines() + ax4.get_lines()
-    ax3.legend(lines, [x.get_label() for x in lines], fontsize=7, loc="lower left")
-    ax3.set_title("what Table 3 cannot decide: each delay fits as well,\nwith another gain and FAM", fontsize=9)
+    ax3.legend(lines, [x.get_label() for x in lines], fontsize=8, loc="lower left")
+    for i, q in enumerate(profile):  # how near each fit sits to the ringing limit
+        ax3.annotate(f"\u03b6 = 25: \u2264 {max(q['z25_overshoot_pct']):.1f} %",
+                     (q["delay_ms"], 100 * q["wd_rms_error"]), textcoords="offset points", xytext=(0, -13),
+                     ha="left" if i == 0 else "right" if i == len(profile) - 1 else "center", fontsize=8)
+    ax3.set_title("what Table 3 cannot decide: \u03c9d fits as well at each delay,\n"
+                  "with another gain and FAM", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

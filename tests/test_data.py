@@ -69,9 +69,11 @@ def _run_bad(capsys, tmp_path, spec: str, *extra: str) -> str:
 
 
 def test_missing_or_misnamed_column(capsys, tmp_path):
-    header = ["time", "valve", "LVDT_mm", "force", "pa", "pfam"]
+    # the lab's names are long: the line lists them all (it cut them at 50 characters, hiding the one wanted)
+    header = ["time", "valve", "fam_pressure_kpa", "load_cell_force_lbf", "cap_pressure_psi", "LVDT_mm"]
     err = _run_bad(capsys, tmp_path, _write(tmp_path, _table(), header=header))
-    assert "columns.x_act: column 'lvdt' is not in the file; its columns are" in err and "LVDT_mm" in err
+    assert "columns.x_act: column 'lvdt' is not in the file; its columns are" in err
+    assert repr(", ".join(header)) in err, err
 
 
 def test_non_monotonic_and_duplicate_times(capsys, tmp_path):

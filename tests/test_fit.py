@@ -17,6 +17,7 @@ from famsim.fit import replay as rp, solve
 from famsim.fit.keys import parse_keys
 from famsim.measurements import Measured
 from famsim.metrics.response import response_metrics
+from famsim.physics.fam import F_FIT_COEFFS
 from famsim.records import write_csv
 from famsim.sim import compiled
 from famsim.sim.control import CommandDelay
@@ -182,20 +183,20 @@ def test_table3_by_the_fitted_loop():
             out[case.name] = response_metrics(sim["t"], sim["x_act"], 1e-5)
         return out
 
-    def errors(got: dict) -> np.ndarray:
-        return np.array([got[n]["wd_rad_s"] / v - 1.0 for n, v in paper.items()])
+    def errors(got: dict) -> np.ndarray:  # a case that does not ring: an error of 100 %
+        return np.array([(got[n]["wd_rad_s"] or 0.0) / v - 1.0 for n, v in paper.items()])
 
     got = responses()
     err = errors(got)
     assert np.sqrt(np.mean(err**2)) < 0.05 and np.all(np.abs(err) < 0.08), err
-    wd = {n: m["wd_rad_s"] for n, m in got.items()}
+    wd = {n: m["wd_rad_s"] or math.nan for n, m in got.items()}  # nan fails every comparison
     for m in (5, 6, 7):
-        assert wd[f"m{m}_z15"] > wd[f"m{m}_z20"] > wd[f"m{m}_z25"], m
+        assert wd[f"m{m}_z15"] > wd[f"m{m}_z20"] > wd[f"m{m}_z25"], (m, wd)
         assert 0.0 < (got[f"m{m}_z25"]["overshoot_pct"] or 0.0) <= 5.0, got[f"m{m}_z25"]
     for z in (15, 20, 25):
-        assert wd[f"m5_z{z}"] > wd[f"m6_z{z}"] > wd[f"m7_z{z}"], z
+        assert wd[f"m5_z{z}"] > wd[f"m6_z{z}"] > wd[f"m7_z{z}"], (z, wd)
     case = scene.cases[0]
     fast = responses(controller={"kp": 3.0 * case.controller.kp})
     assert all(m["wd_rad_s"] is None and not m["overshoot_pct"] for m in fast.values()), fast
-    meller = responses(fam={"f_fit": (6.239e-4, case.fam.f_fit[1])})
-    assert np.sqrt(np.mean(errors(meller) ** 2)) > 0.10
+    meller = responses(fam={"f_fit": (F_FIT_COEFFS[0], case.fam.f_fit[1])})
+    assert np.sqrt(np.mean(errors(meller) ** 2)) > 0.10, errors(meller)

@@ -1,13 +1,13 @@
 name: table3_fit_fitted
-description: 'Seed Table 3 fitted: the paper''s experiment (the Fig. 7 FAM''s geometry under the paper''s
-  own FAM model, eq. 13-15, pressurized to 206.84 kPa; the Table 2 loads, zeta = 25 / 20 / 15, k = 25
-  m) under a slow, purely proportional position loop, whose gain and the FAM''s blocked-force fit (eq.
-  15''s slope f_fit[0], the FAM''s stiffness at the operating point) examples/study_table3_fit.py identifies
-  from the six damped frequencies of Table 3 and the zeta = 25 responses barely ringing (overshoot at
-  most 5 %). The values here are the start (the blocked-force fit is the Table 1 FAM''s, Meller et al.''s
-  latex FAM); the fitted ones are in table3_fitted.yaml. Sensor noise is off: the paper reports no spread,
-  and a fit''s rollouts must be repeatable. Fitted by famsim fit: controller.kp = 355.023, fam.f_fit[0]
-  = 0.000727835.'
+description: 'Seed Table 3 fitted: the paper''s experiment (the Fig. 7 FAM''s length and braid angle under
+  the paper''s own FAM model, eq. 13-15, pressurized to 206.84 kPa; the Table 2 loads, zeta = 25 / 20
+  / 15, k = 25 m) under a slow, purely proportional position loop, whose gain and the FAM''s blocked-force
+  fit (eq. 15''s slope f_fit[0]: with the free-strain fit held, the FAM''s stiffness scales with it) examples/study_table3_fit.py
+  identifies from the six damped frequencies of Table 3 and the zeta = 25 responses barely ringing (overshoot
+  at most 5 %). The values here are the start (the blocked-force fit is the Table 1 FAM''s, Meller et
+  al.''s latex FAM); the study writes the fitted ones into table3_fitted.yaml. Sensor noise is off: the
+  paper reports no spread, and a fit''s rollouts must be repeatable. Fitted by famsim fit: controller.kp
+  = 355.023, fam.f_fit[0] = 0.000727835.'
 defaults:
   sim:
     duration: 3.0

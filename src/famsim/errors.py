@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import reprlib
 
-_REPR = reprlib.Repr()
-_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 2, 4, 4, 4, 50, 50
-
 
 def brief(value: object, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters, for quoting a user's value in an error: a
     value can be huge (or expand to billions of items through YAML aliases)."""
+    rep = reprlib.Repr()  # its strings cut at limit too (a file's list of columns is long)
+    rep.maxlevel, rep.maxlist, rep.maxtuple, rep.maxdict, rep.maxstring, rep.maxother = 2, 4, 4, 4, limit, limit
     try:
-        text = _REPR.repr(value)
+        text = rep.repr(value)
     except ValueError:  # an int past Python's 4300-digit str() limit
         text = f"<a {type(value).__name__} too long to print>"
     return text if len(text) <= limit else text[: limit - 3] + "..."

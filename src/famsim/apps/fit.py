@@ -67,7 +67,7 @@ def run_fit(scene: Scene, recordings: list[tuple[CaseConfig, Measured]], keys: l
     with tempfile.TemporaryDirectory(prefix="famsim-fit-") as tmp:
         folder = Path(tmp)
         targets = [rp.Target.of(c, m, folder, _tag(i, m)) for i, (c, m) in enumerate(recordings)]
-        held = [rp.Target.of(c, m, folder, "holdout" + _tag(i, m)) for i, (c, m) in enumerate(holdout)]
+        held = [rp.Target.of(c, m, folder, "holdout_" + _tag(i, m)) for i, (c, m) in enumerate(holdout)]
         start = np.array([k.value(targets[0].case) for k in keys])
         with rp.Rollouts(targets, keys, workers) as ev:
             res = solve.least_squares(ev, [k.name for k in keys], start, np.array([k.lo for k in keys]),
@@ -75,8 +75,8 @@ def run_fit(scene: Scene, recordings: list[tuple[CaseConfig, Measured]], keys: l
         before = rp.predictions(targets + held, keys, start)
         after = rp.predictions(targets + held, keys, res.value)
     nr = {tg.name: _nrmse(tg, b, a) for tg, b, a in zip(targets + held, before, after, strict=True)}
-    outcome = FitOutcome(res, {k: v for k, v in nr.items() if not k.startswith("holdout")},
-                         {k[len("holdout"):]: v for k, v in nr.items() if k.startswith("holdout")})
+    outcome = FitOutcome(res, {k: v for k, v in nr.items() if not k.startswith("holdout_")},
+                         {k[len("holdout_"):]: v for k, v in nr.items() if k.startswith("holdout_")})
     with staged(out, fit_mark(scene)) as tmp_out, writing(out):
         (tmp_out / "fitted.yaml").write_text(fitted_scene(scene, keys, res.value))
         parse_scene(load_yaml((tmp_out / "fitted.yaml").read_text(), "fitted.yaml"), str(tmp_out / "fitted.yaml"))

@@ -222,8 +222,9 @@ def _unidentified(res: FitResult) -> dict[str, str]:
         reasons = []
         if not math.isfinite(sig):
             reasons.append("the data do not depend on it")
-        elif Z95 * sig > WIDE * abs(v):  # (an estimate of 0 has no relative interval)
-            reasons.append(f"95 % interval +-{100 * Z95 * sig / abs(v):.3g} %" if v else f"95 % interval +-{Z95 * sig:.3g}")
+        elif Z95 * sig > WIDE * abs(v):
+            half = f"{100 * Z95 * sig / abs(v):.3g} %" if v else f"{Z95 * sig:.3g}"  # 0 has no relative one
+            reasons.append(f"95 % interval +-{half}")
         partners = [f"{res.names[j]} (r = {res.corr[i, j]:+.3f})" for j in range(len(res.names))
                     if j != i and math.isfinite(res.corr[i, j]) and abs(res.corr[i, j]) > CORRELATED]
         if partners:
