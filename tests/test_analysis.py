@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import case
-from famsim.metrics.response import delay_s, emulation_metrics, response_metrics
+from famsim.metrics.response import delay_s, emulation_metrics, response_metrics, step_start
 from famsim.metrics.linear import linearized
 
 
@@ -57,6 +57,25 @@ def test_overdamped_response_has_no_ringing_metrics():
     m = response_metrics(t, 0.01 * (1 - np.exp(-5 * t)))
     assert m["overshoot_pct"] == 0.0 and m["wd_rad_s"] is None and m["zeta_app"] is None
     assert m["wd_method"] is None
+
+
+def test_one_step_is_told_from_a_staircase_a_ramp_and_a_multisine():
+    """Step metrics mean something only for a response to one step: a sharp step and a filled
+    one (a first-order rise, tau = 0.2 s, in a 3 s record) are steps, from where they begin; a
+    four-level staircase, a ramp over the record, a multisine and a constant are not."""
+    t = np.arange(3001) * 1e-3
+    sharp = np.where(t >= 0.2, 2e5, 0.0)
+    filled = np.where(t >= 0.2, 2e5 * (1.0 - np.exp(-(t - 0.2) / 0.2)), 0.0)
+    assert step_start(t, sharp) == pytest.approx(0.199, abs=1e-9)
+    assert 0.2 <= step_start(t, filled) < 0.205  # within 1 % of the change from its start
+    assert step_start(t, -sharp) == pytest.approx(0.199, abs=1e-9)  # a step down is one too
+    staircase = 5e4 * np.floor(t / 0.75)
+    ramp = 1e5 * t
+    multisine = 1.5e5 + 6e4 * (np.sin(2 * np.pi * 1.0 * t) + np.sin(2 * np.pi * 7.0 * t)) / 2
+    for u in (staircase, ramp, multisine, np.full_like(t, 1e5)):
+        assert step_start(t, u) is None
+    # a step with an overshoot of the input beyond 5 % of its change is not a clean step either
+    assert step_start(t, sharp + np.where((t > 0.2) & (t < 0.3), 2e4, 0.0)) is None
 
 
 def test_delay_recovers_a_known_lag():

@@ -162,7 +162,22 @@ def test_cli_compare_scores_a_replay_of_the_scene_itself(tmp_path, capsys):
     sigs = doc["1_rig"]["signals"]
     assert set(sigs) == {"x_act", "F_cell", "P_A", "P_B"} and all(s["nrmse"] < 1e-6 for s in sigs.values())
     assert abs(sigs["x_act"]["delay_ms"]) < 0.01 and (out / "compare_1_rig.png").is_file()
-    assert "x_act" in capsys.readouterr().out
+    # the scene's multisine is no step: no step metrics, and the table says why
+    assert sigs["x_act"]["step"] is None and "no step metrics: P_fam is not one step" in capsys.readouterr().out
+
+
+def test_compare_gives_step_metrics_of_a_step_response_only(tmp_path, capsys):
+    """A recording of a pressure step: the piston's step metrics, simulated and measured, from
+    the step's start (a replay of the scene itself: they agree)."""
+    step = with_overrides(_base(1.0), pressure={"type": "step", "value": 1.5e5, "t0": 0.2})
+    write_csv(Simulation(step).run(), tmp_path / "rig.csv")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(SCENE), "--data", str(tmp_path / "rig.csv"), "--out", str(out)]) == 0
+    st = json.loads((out / "compare.json").read_text())["1_rig"]["signals"]["x_act"]["step"]
+    assert st["x_ss"]["measured"] > 1e-3 and st["t_peak"]["measured"] > 0.2
+    for k in ("x_ss", "t_peak", "overshoot_pct"):
+        assert st[k]["simulated"] == pytest.approx(st[k]["measured"], rel=1e-6, abs=1e-9), k
+    assert "step sim / meas: x_ss" in capsys.readouterr().out
 
 
 def test_table3_by_the_fitted_loop():

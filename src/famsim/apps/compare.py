@@ -5,7 +5,9 @@ Each recording's inputs (its FAM pressure; in ``replay`` mode its valve command,
 measured output is overlaid with the simulated one in a figure and measured by the NRMSE (of
 the measured range), the delay of the simulation behind the measurement (cross-correlation,
 :func:`famsim.metrics.response.delay_s`) and, for the piston, the step metrics of both
-(:func:`famsim.metrics.response.response_metrics`). ``compare.json`` holds them.
+(:func:`famsim.metrics.response.response_metrics`) where the recording's input (its FAM pressure,
+else its replayed valve command) is one step; for a multisine or a staircase it says there are
+none. ``compare.json`` holds them.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from famsim.config.dataspec import is_input
 from famsim.config.scene import CaseConfig, Scene
 from famsim.fit import replay as rp
 from famsim.measurements import Measured
-from famsim.metrics.response import delay_s, response_metrics
+from famsim.metrics.response import delay_s, response_metrics, step_start
 
 STEP_KEYS = ("x_ss", "overshoot_pct", "t_peak", "wd_rad_s", "zeta_app")
 
@@ -43,11 +45,18 @@ def compare(case: CaseConfig, meas: Measured, folder: Path, tag: str) -> tuple[r
         metrics[s] = {"nrmse": rp.nrmse(sim[s], y),
                       "delay_ms": 1e3 * delay_s(tg.t, sim[s][: len(y)], y) if np.ptp(y) > 0 else None}
     if "x_act" in tg.measured:
-        y = tg.measured["x_act"]
-        still = 5.0 * tg.sigma["x_act"]
-        m_sim = response_metrics(tg.t, sim["x_act"][: len(y)], still)
-        m_meas = response_metrics(tg.t, y, still)
-        metrics["x_act"]["step"] = {k: {"simulated": m_sim[k], "measured": m_meas[k]} for k in STEP_KEYS}
+        drive = next((s for s in ("P_fam", "P_mu1") if s in meas.signals),
+                     "u_cmd" if meas.mode == "replay" else None)
+        t0 = None if drive is None else step_start(tg.t, np.interp(tg.t, meas.t, meas[drive]))
+        if t0 is None:  # the piston's response to a multisine or a staircase has no step metrics
+            metrics["x_act"]["step"] = None
+            metrics["x_act"]["not_a_step"] = f"{drive or 'the input'} is not one step"
+        else:
+            y = tg.measured["x_act"]
+            still = 5.0 * tg.sigma["x_act"]
+            m_sim = response_metrics(tg.t, sim["x_act"][: len(y)], still, t0)
+            m_meas = response_metrics(tg.t, y, still, t0)
+            metrics["x_act"]["step"] = {k: {"simulated": m_sim[k], "measured": m_meas[k]} for k in STEP_KEYS}
     return tg, sim, metrics
 
 
@@ -95,10 +104,12 @@ def rows(results: dict) -> list[str]:
         for s, m in r["signals"].items():
             d = "-" if m["delay_ms"] is None else f"{m['delay_ms']:.2f}"
             out.append(f"{tag:<24} {s:<8} {100 * m['nrmse']:8.3f} {d:>9}")
-            if "step" in m:
+            if m.get("step"):
                 st = m["step"]
                 parts = [f"{k} {_v(st[k]['simulated'])} / {_v(st[k]['measured'])}" for k in STEP_KEYS]
                 out.append(f"{'':<24} step sim / meas: " + ", ".join(parts))
+            elif "not_a_step" in m:
+                out.append(f"{'':<24} no step metrics: {m['not_a_step']}")
     return out
 
 

@@ -42,6 +42,27 @@ def _extrema(t: np.ndarray, y: np.ndarray, floor: float) -> list[tuple[float, fl
     return out
 
 
+def step_start(t: np.ndarray, u: np.ndarray, tol: float = 0.05) -> float | None:
+    """When the input ``u`` makes its one step (s), or None if it is not one step from rest, so
+    that a response to it has no step metrics (a multisine, a ramp, a staircase).
+
+    One step: the record's range is its change from start to end (within ``tol`` of it), and the
+    change, from leaving the start by more than ``tol`` of it to settling within ``tol`` of the
+    end, takes at most half of the record after it began: a filled (rounded) step is one, a
+    staircase or a slow ramp is not."""
+    u0, u1 = float(u[0]), final_value(u)
+    change = abs(u1 - u0)
+    if change == 0.0 or change < (1.0 - tol) * float(np.ptp(u)):
+        return None
+    left = np.flatnonzero(np.abs(u - u0) > tol * change)
+    away = np.flatnonzero(np.abs(u - u1) > tol * change)
+    t_start, t_settled = float(t[left[0]]), float(t[away[-1]])
+    if t_settled - t_start > 0.5 * (float(t[-1]) - t_start):
+        return None
+    at_rest = np.flatnonzero(np.abs(u[: left[0]] - u0) <= 0.2 * tol * change)  # where it began to rise
+    return float(t[at_rest[-1]]) if at_rest.size else float(t[0])
+
+
 def response_metrics(t: np.ndarray, x: np.ndarray, still: float = 0.0,
                      t0: float | None = 0.0) -> dict[str, float | None]:
     """Step-response metrics of x(t) (docs/model.md §7), the step at ``t0`` from rest (None: not
