@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import time
 from pathlib import Path
 
 import mujoco
@@ -33,6 +32,7 @@ from famsim.physics import callbacks
 from famsim.config.scene import CaseConfig, ControllerConfig, CylinderConfig, LoadConfig, SimConfig
 from famsim.errors import SceneError
 from famsim.sim.simulation import Simulation
+from machine import timed  # benchmarks/machine.py
 
 STEPS = (3.0e-4, 2.0e-4, 1.0e-4, 5.0e-5)
 REPEATS = 5
@@ -91,13 +91,6 @@ def _replay(m, d, ctrl, fams, cylinder, pressure, u, substeps):
             _MJ_STEP(m, d)
 
 
-def _timed(fn) -> tuple[float, float]:
-    """(wall, CPU time of this thread) of fn(): CPU time is what a loaded machine leaves intact."""
-    w, c = time.perf_counter(), time.thread_time()
-    fn()
-    return time.perf_counter() - w, time.thread_time() - c
-
-
 def bare(sim: Simulation, rec, twin: bool) -> tuple[float, float]:
     """mj_step alone along the trajectory of ``rec`` (a run of ``sim``): the rig under the
     recorded pressure and valve command, or the twin under the pressure."""
@@ -107,7 +100,7 @@ def bare(sim: Simulation, rec, twin: bool) -> tuple[float, float]:
     else:
         args = (sim.rig_model._address, sim.rig._address, sim.rig.ctrl, np.array(sim.idx.fams), sim.idx.cylinder)
     with callbacks.installed():
-        return _timed(lambda: _replay(*args, rec.pressure, rec["u_cmd"], sim.substeps))
+        return timed(lambda: _replay(*args, rec.pressure, rec["u_cmd"], sim.substeps))[1:]
 
 
 def timings(model: str, h: float, ctl: str) -> dict[str, float]:
@@ -124,9 +117,8 @@ def timings(model: str, h: float, ctl: str) -> dict[str, float]:
 
     for _ in range(REPEATS):
         for name, sim in sims.items():
-            out = []
-            wall, cpu = _timed(lambda s=sim: out.append(s.run()))
-            keep(name, out[0].wall_s)
+            run, wall, cpu = timed(sim.run)
+            keep(name, run.wall_s)
             keep(name + " case", wall)
             keep(name + " case cpu", cpu)
         rig, twin = bare(sims["compiled"], rec, False), bare(sims["compiled"], rec, True)

@@ -29,19 +29,17 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
-import time
 
 import mujoco
-
-from famsim.config.paths import scene_path
 import numpy as np
 
+from famsim.config.paths import scene_path
 from famsim.config.scene import CaseConfig, load_scene, with_overrides
 from famsim.errors import FamsimError
 from famsim.physics import callbacks
 from famsim.sim.loads import MjcfLoad
 from famsim.sim.simulation import Simulation
-from machine import reference_s  # benchmarks/machine.py
+from machine import reference_s, timed  # benchmarks/machine.py
 
 CASES = (
     ("paper_table1.yaml", "m5_z1"),
@@ -61,12 +59,6 @@ def scene_case(scene: str, name: str | None) -> CaseConfig:
     return cases[0] if name is None else next(c for c in cases if c.name == name)
 
 
-def cpu_time(sim: Simulation) -> float:
-    t = time.thread_time()
-    sim.run()
-    return time.thread_time() - t
-
-
 def timings(c: CaseConfig) -> tuple[list[float], bool]:
     """Best-of-REPEATS CPU times of the case's run on the Python and the compiled loop, and
     whether the compiled loop took the case."""
@@ -74,7 +66,7 @@ def timings(c: CaseConfig) -> tuple[list[float], bool]:
     py.run(), cc.run()  # warm
     best = [float("inf")] * 2
     for _ in range(REPEATS):
-        for i, t in enumerate((cpu_time(py), cpu_time(cc))):
+        for i, t in enumerate((timed(py.run)[2], timed(cc.run)[2])):
             best[i] = min(best[i], t)
     return best, cc._compiled is not None
 
@@ -100,9 +92,7 @@ def floor(c: CaseConfig) -> float:
             for m, d, n in models:
                 for _ in range(chunks):
                     dd = copy.copy(d)
-                    t = time.thread_time()
-                    mujoco.mj_step(m, dd, n * CHUNK)
-                    total += time.thread_time() - t
+                    total += timed(lambda m=m, dd=dd, k=n * CHUNK: mujoco.mj_step(m, dd, k))[2]
             best = min(best, total)
     sim.close()
     return best
@@ -123,7 +113,7 @@ def fast(c: CaseConfig) -> tuple[float, float, float]:
         raise FamsimError(f"{c.name}: the fast model is stable at neither 1 ms nor 0.5 ms")
     with sim:
         x = sim.run()["x_act"]
-        best = min(cpu_time(sim) for _ in range(REPEATS))
+        best = min(timed(sim.run)[2] for _ in range(REPEATS))
     return h, best, float(np.sqrt(np.mean((x - full) ** 2)) / np.ptp(full))
 
 
