@@ -60,22 +60,34 @@ def test_overdamped_response_has_no_ringing_metrics():
 
 
 def test_one_step_is_told_from_a_staircase_a_ramp_and_a_multisine():
-    """Step metrics mean something only for a response to one step: a sharp step and a filled
-    one (a first-order rise, tau = 0.2 s, in a 3 s record) are steps, from where they begin; a
-    four-level staircase, a ramp over the record, a multisine and a constant are not."""
+    """Step metrics mean something only for a response to one step: a sharp step, a filled one
+    (a first-order rise, tau = 0.27 s, in a 3 s record), a step down, a step on a 3 % pre-step
+    and a 0.5 s ramp are steps, from where they begin, also under a rig's pressure noise; a two-
+    or three-level staircase, a pulse before the step, a ramp over the record, a step too late to
+    settle, one within its noise, a record that starts mid-fill, a multisine and a constant are
+    not."""
     t = np.arange(3001) * 1e-3
-    sharp = np.where(t >= 0.2, 2e5, 0.0)
-    filled = np.where(t >= 0.2, 2e5 * (1.0 - np.exp(-(t - 0.2) / 0.2)), 0.0)
+    noise = np.random.default_rng(1).normal(0.0, 500.0, len(t))  # 0.5 kPa
+    sharp = np.where(t >= 0.2, 1.5e5, 0.0)
+    filled = np.where(t >= 0.2, 1.5e5 * (1.0 - np.exp(-(t - 0.2) / 0.27)), 0.0)
     assert step_start(t, sharp) == pytest.approx(0.199, abs=1e-9)
     assert 0.2 <= step_start(t, filled) < 0.205  # within 1 % of the change from its start
-    assert step_start(t, -sharp) == pytest.approx(0.199, abs=1e-9)  # a step down is one too
-    staircase = 5e4 * np.floor(t / 0.75)
-    ramp = 1e5 * t
+    for u in (sharp / 3.5 + noise, filled + noise, 1.5e5 - sharp + noise):  # 43 kPa; a step down
+        assert 0.195 <= step_start(t, u) < 0.21
+    pre_step = np.where(t >= 0.1, 4.5e3, 0.0) + np.where(t >= 1.0, 1.5e5, 0.0)
+    assert step_start(t, pre_step) == pytest.approx(0.999)
+    assert 0.2 <= step_start(t, 1e5 * np.clip((t - 0.2) / 0.5, 0.0, 1.0)) < 0.21
+    stairs = [sum(np.where(t >= a, 5e4, 0.0) for a in at) for at in ((0.5, 1.0), (0.3, 0.6, 0.9))]
+    pulse = np.where((t > 0.2) & (t < 0.3), 1.5e5, 0.0) + np.where(t >= 0.5, 1.5e5, 0.0)
     multisine = 1.5e5 + 6e4 * (np.sin(2 * np.pi * 1.0 * t) + np.sin(2 * np.pi * 7.0 * t)) / 2
-    for u in (staircase, ramp, multisine, np.full_like(t, 1e5)):
-        assert step_start(t, u) is None
-    # a step with an overshoot of the input beyond 5 % of its change is not a clean step either
-    assert step_start(t, sharp + np.where((t > 0.2) & (t < 0.3), 2e4, 0.0)) is None
+    late, tiny = np.where(t >= 2.9, 1.5e5, 0.0), 1e5 + np.where(t >= 0.2, 100.0, 0.0) + noise
+    mid_fill = 1.5e5 * (1.0 - 0.61 * np.exp(-t / 0.27))
+    others = (*stairs, pulse, 1e5 * t, late, tiny, mid_fill, multisine, np.full_like(t, 1e5))
+    for i, u in enumerate(others):
+        assert step_start(t, u) is None, i
+    # a step whose input overshoots by more than 5 % of its change is not a clean step either
+    assert step_start(t, sharp + np.where((t > 0.2) & (t < 0.3), 1.5e4, 0.0)) is None
+    assert step_start(t[:50], np.where(t[:50] >= 0.02, 1.0, 0.0)) == pytest.approx(0.019)  # a short record
 
 
 def test_delay_recovers_a_known_lag():

@@ -173,11 +173,13 @@ def test_compare_gives_step_metrics_of_a_step_response_only(tmp_path, capsys):
     write_csv(Simulation(step).run(), tmp_path / "rig.csv")
     out = tmp_path / "cmp"
     assert main(["compare", str(SCENE), "--data", str(tmp_path / "rig.csv"), "--out", str(out)]) == 0
-    st = json.loads((out / "compare.json").read_text())["1_rig"]["signals"]["x_act"]["step"]
+    x = json.loads((out / "compare.json").read_text())["1_rig"]["signals"]["x_act"]
+    st = x["step"]
+    assert x["t_step"] == pytest.approx(0.2, abs=2e-3)
     assert st["x_ss"]["measured"] > 1e-3 and st["t_peak"]["measured"] > 0.2
     for k in ("x_ss", "t_peak", "overshoot_pct"):
         assert st[k]["simulated"] == pytest.approx(st[k]["measured"], rel=1e-6, abs=1e-9), k
-    assert "step sim / meas: x_ss" in capsys.readouterr().out
+    assert f"step at {x['t_step']:.3f} s, sim / meas: x_ss" in capsys.readouterr().out
 
 
 def test_table3_by_the_fitted_loop():

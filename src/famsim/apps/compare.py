@@ -25,7 +25,7 @@ from famsim.config.dataspec import is_input
 from famsim.config.scene import CaseConfig, Scene
 from famsim.fit import replay as rp
 from famsim.measurements import Measured
-from famsim.metrics.response import delay_s, response_metrics, step_start
+from famsim.metrics.response import delay_s, final_value, response_metrics, step_start
 
 STEP_KEYS = ("x_ss", "overshoot_pct", "t_peak", "wd_rad_s", "zeta_app")
 
@@ -54,9 +54,13 @@ def compare(case: CaseConfig, meas: Measured, folder: Path, tag: str) -> tuple[r
         else:
             y = tg.measured["x_act"]
             still = 5.0 * tg.sigma["x_act"]
-            m_sim = response_metrics(tg.t, sim["x_act"][: len(y)], still, t0)
-            m_meas = response_metrics(tg.t, y, still, t0)
+            sign = 1.0 if final_value(y) >= float(y[0]) else -1.0  # a falling response read as a rise
+            m_sim = response_metrics(tg.t, sign * sim["x_act"][: len(y)], still, t0)
+            m_meas = response_metrics(tg.t, sign * y, still, t0)
+            for m in (m_sim, m_meas):
+                m["x_ss"] *= sign
             metrics["x_act"]["step"] = {k: {"simulated": m_sim[k], "measured": m_meas[k]} for k in STEP_KEYS}
+            metrics["x_act"]["t_step"] = t0
     return tg, sim, metrics
 
 
@@ -107,7 +111,7 @@ def rows(results: dict) -> list[str]:
             if m.get("step"):
                 st = m["step"]
                 parts = [f"{k} {_v(st[k]['simulated'])} / {_v(st[k]['measured'])}" for k in STEP_KEYS]
-                out.append(f"{'':<24} step sim / meas: " + ", ".join(parts))
+                out.append(f"{'':<24} step at {m['t_step']:.3f} s, sim / meas: " + ", ".join(parts))
             elif "not_a_step" in m:
                 out.append(f"{'':<24} no step metrics: {m['not_a_step']}")
     return out

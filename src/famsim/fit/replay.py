@@ -23,10 +23,10 @@ from famsim.config.scene import CaseConfig, validate_case, with_overrides
 from famsim.errors import DivergenceError, SceneError
 from famsim.fit.keys import FitKey
 from famsim.measurements import Measured
+from famsim.metrics.response import noise_sigma
 from famsim.records import table
 from famsim.sim.simulation import Simulation
 
-NOISE_FLOOR = 1e-4  # of a signal's range: the weight of a noise-free (simulated) signal
 
 
 def replay_case(case: CaseConfig, meas: Measured, folder: Path, tag: str) -> CaseConfig:
@@ -47,15 +47,6 @@ def replay_case(case: CaseConfig, meas: Measured, folder: Path, tag: str) -> Cas
     out = with_overrides(case, **change)
     validate_case(out, meas.source, "replay")
     return out
-
-
-def noise_sigma(y: np.ndarray) -> float:
-    """The white-noise level of a sampled signal: var(y[k+1] - 2 y[k] + y[k-1]) = 6 sigma^2 (the
-    median absolute deviation, so steps and spikes do not count)."""
-    d2 = np.diff(y, 2)
-    mad = float(np.median(np.abs(d2 - np.median(d2)))) * 1.4826
-    span = float(np.ptp(y)) or 1.0
-    return max(mad / math.sqrt(6.0), NOISE_FLOOR * span)
 
 
 @dataclass(frozen=True)

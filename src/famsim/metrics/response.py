@@ -42,24 +42,66 @@ def _extrema(t: np.ndarray, y: np.ndarray, floor: float) -> list[tuple[float, fl
     return out
 
 
-def step_start(t: np.ndarray, u: np.ndarray, tol: float = 0.05) -> float | None:
-    """When the input ``u`` makes its one step (s), or None if it is not one step from rest, so
-    that a response to it has no step metrics (a multisine, a ramp, a staircase).
+NOISE_FLOOR = 1e-4  # of a signal's range: the noise of a noise-free (simulated) signal
 
-    One step: the record's range is its change from start to end (within ``tol`` of it), and the
-    change, from leaving the start by more than ``tol`` of it to settling within ``tol`` of the
-    end, takes at most half of the record after it began: a filled (rounded) step is one, a
-    staircase or a slow ramp is not."""
-    u0, u1 = float(u[0]), final_value(u)
-    change = abs(u1 - u0)
-    if change == 0.0 or change < (1.0 - tol) * float(np.ptp(u)):
+
+def noise_sigma(y: np.ndarray) -> float:
+    """The white-noise level of a sampled signal: var(y[k+1] - 2 y[k] + y[k-1]) = 6 sigma^2 (the
+    median absolute deviation, so steps and spikes do not count), at least NOISE_FLOOR of its
+    range."""
+    d2 = np.diff(y, 2)
+    mad = float(np.median(np.abs(d2 - np.median(d2)))) * 1.4826
+    span = float(np.ptp(y)) or 1.0
+    return max(mad / math.sqrt(6.0), NOISE_FLOOR * span)
+
+
+STEP_LEVELS = np.linspace(0.1, 0.9, 9)  # progress levels of an input's transition
+
+
+def step_start(t: np.ndarray, u: np.ndarray, tol: float = 0.05) -> float | None:
+    """When the input ``u`` makes its one step (s), or None if it is not one step from rest in the
+    first half of the record, so that a response to it has no step metrics (a multisine, a
+    staircase, a ramp over the record, a step too late to settle, or one within its noise).
+
+    With u0 the median of the first 2 % of the record, u1 its final value and the progress
+    q = (u - u0) / (u1 - u0) (a step up or down alike), one step is: a change of at least 20x the
+    noise (:func:`noise_sigma`); q within ``tol`` (plus 4 sigma) of [0, 1] throughout; q leaving 0
+    in the first half of the record and settling at 1 within half of what is left after; and one
+    edge, not a staircase: q (a running mean over 1 % of the record) passes 10 %, 20 %, ... 90 %
+    with no gap between two of them longer than 40 % of the whole 10-90 % rise (a first-order fill
+    spends at most 31 % there, a two- or three-level staircase at least half), and not back below
+    50 % after it passed 90 %. The start is where q was last within 1 % (or 4 sigma) of
+    the level it rose from."""
+    n = len(u)
+    sigma = noise_sigma(u)
+    u0, u1 = float(np.median(u[: max(10, n // 50)])), final_value(u)
+    change = u1 - u0
+    if abs(change) < 20.0 * sigma:
         return None
-    left = np.flatnonzero(np.abs(u - u0) > tol * change)
-    away = np.flatnonzero(np.abs(u - u1) > tol * change)
-    t_start, t_settled = float(t[left[0]]), float(t[away[-1]])
-    if t_settled - t_start > 0.5 * (float(t[-1]) - t_start):
+    q = (u - u0) / change
+    band = tol + 4.0 * sigma / abs(change)
+    if float(q.min()) < -band or float(q.max()) > 1.0 + band:
         return None
-    at_rest = np.flatnonzero(np.abs(u[: left[0]] - u0) <= 0.2 * tol * change)  # where it began to rise
+    left = np.flatnonzero(q > band)
+    away = np.flatnonzero(np.abs(q - 1.0) > band)
+    if not left.size or not away.size:  # never away from one of its ends: no step from rest
+        return None
+    t_start, t_end = float(t[left[0]]), float(t[-1])
+    late = t_start - float(t[0]) > 0.5 * (t_end - float(t[0]))
+    if late or float(t[away[-1]]) - t_start > 0.5 * (t_end - t_start):  # no time left to settle
+        return None
+    w = max(1, n // 100)
+    smooth = np.convolve(q, np.ones(w) / w, mode="same")
+    k = np.array([int(np.argmax(smooth >= a)) for a in STEP_LEVELS])
+    first = t[k]
+    if first[-1] > first[0] and float(np.diff(first).max()) > 0.4 * float(first[-1] - first[0]):
+        return None  # a pause in the rise: a staircase
+    after = smooth[k[-1]:n - w]
+    if after.size and float(after.min()) < 0.5:
+        return None  # back down after it rose: more than one edge
+    before = q[max(0, left[0] - max(10, n // 50)): left[0]]  # the level it rose from (a pre-step too)
+    base = float(np.median(before)) if before.size else 0.0
+    at_rest = np.flatnonzero(np.abs(q[: left[0]] - base) <= max(0.2 * tol, 4.0 * sigma / abs(change)))
     return float(t[at_rest[-1]]) if at_rest.size else float(t[0])
 
 
