@@ -30,6 +30,7 @@ the loop's phase at omega_d, not its gain.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import json
 import math
 import os
@@ -62,10 +63,15 @@ SCENE = scene_path("studies/table3_fit.yaml")
 STILL = 1e-5  # m: a response that moves less has no step metrics
 
 
-def _case(case_name: str, values, delay_ms: float):
+@functools.cache  # once a worker: reading the scene is 20 ms, a rollout 0.3 s
+def _scene_keys():
     scene = load_scene(SCENE)
-    case = scene.case(case_name)
-    case = replay.with_values(case, parse_keys([KEYS], case), np.asarray(values))
+    return scene, parse_keys([KEYS], scene.cases[0])
+
+
+def _case(case_name: str, values, delay_ms: float):
+    scene, keys = _scene_keys()
+    case = replay.with_values(scene.case(case_name), keys, np.asarray(values))
     return with_overrides(case, controller={"delay_s": delay_ms / 1e3}) if delay_ms else case
 
 
@@ -97,8 +103,7 @@ def main() -> None:
     readme = readme_flag(__doc__.splitlines()[0])
     out = ROOT / "runs" / "studies" / "table3_fit"
     out.mkdir(parents=True, exist_ok=True)
-    scene = load_scene(SCENE)
-    keys = parse_keys([KEYS], scene.cases[0])
+    scene, keys = _scene_keys()
     names = [c.name for c in scene.cases]
     fits = []  # per delay: (delay_ms, FitResult, {case: metrics})
     with cf.ProcessPoolExecutor(os.cpu_count()) as pool:
@@ -119,11 +124,16 @@ def main() -> None:
     case0 = scene.cases[0]
     cyl = cylinder_vector(case0)
     gain = 0.5 * (hy.valve_velocity(1.0, 0.0, cyl) - hy.valve_velocity(-1.0, 0.0, cyl))
-    fitted = [replay.with_values(c, keys, res.value) for c in scene.cases]
     p = case0.pressure.value
-    blocked = {"start": fm.f_fit(p, *case0.fam.f_fit), "fitted": fm.f_fit(p, *fitted[0].fam.f_fit)}
-    k_fam = {c.name: fm.fam_stiffness(p, cases[c.name]["x_ss"] / c.fam.L0, fam_vector(c))
-             for c in fitted if cases[c.name]["x_ss"] is not None}
+    profile = [{"delay_ms": d, "wd_rms_error": _rms(cs), "kp": float(r.value[0]), "f_fit0": float(r.value[1]),
+                "loop_bandwidth_rad_s": float(r.value[0] * gain),
+                "blocked_force_N": fm.f_fit(p, r.value[1], case0.fam.f_fit[1]),
+                "z25_overshoot_pct": [cs[n]["overshoot_pct"] or 0.0 for n in names if n.endswith("z25")],
+                "converged": r.converged} for d, r, cs in fits]
+    blocked = {"start": fm.f_fit(p, *case0.fam.f_fit), "fitted": profile[0]["blocked_force_N"]}
+    fitted = [replay.with_values(c, keys, res.value) for c in scene.cases]
+    k_fam = {f.name: fm.fam_stiffness(p, cases[f.name]["x_ss"] / f.fam.L0, fam_vector(f))
+             for f in fitted if cases[f.name]["x_ss"] is not None}
     kp = res.value[0]
     print(f"\nomega_d rms error {100 * _rms(cases):.2f} % (six cases); loop bandwidth kp g_v = "
           f"{kp * gain:.2f} rad/s (g_v {gain:.4f} m/s per V); blocked force at {p / 1e3:.2f} kPa "
@@ -143,11 +153,6 @@ def main() -> None:
         e = "-" if w is None or wd is None else f"{100 * (wd / w - 1):+.1f} %"
         shown = (f"{wd:.2f}" if wd is not None else "-", f"{w:.2f}" if w is not None else "-")
         print(f"{c.name:8} {shown[0]:>7} {shown[1]:>6} {e:>7} {m['overshoot_pct'] or 0.0:6.1f}")
-    profile = [{"delay_ms": d, "wd_rms_error": _rms(cs), "kp": float(r.value[0]), "f_fit0": float(r.value[1]),
-                "loop_bandwidth_rad_s": float(r.value[0] * gain),
-                "blocked_force_N": fm.f_fit(p, r.value[1], case0.fam.f_fit[1]),
-                "z25_overshoot_pct": [cs[n]["overshoot_pct"] or 0.0 for n in names if n.endswith("z25")],
-                "converged": r.converged} for d, r, cs in fits]
     print("\nwhat Table 3 cannot decide (the same fit with the delay held):")
     for q in profile:
         print(f"  delay {q['delay_ms']:4.0f} ms: omega_d rms {100 * q['wd_rms_error']:.2f} %, "

@@ -28,7 +28,6 @@ from famsim.records import table
 from famsim.sim.simulation import Simulation
 
 
-
 def replay_case(case: CaseConfig, meas: Measured, folder: Path, tag: str) -> CaseConfig:
     """``case`` driven by the recording: its inputs written as CSV series into ``folder``."""
     rate = case.controller.rate_hz

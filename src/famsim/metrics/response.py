@@ -72,9 +72,9 @@ def step_start(t: np.ndarray, u: np.ndarray, tol: float = 0.05) -> float | None:
     spends at most 31 % there, a two- or three-level staircase at least half), and not back below
     50 % after it passed 90 %. The start is where q was last within 1 % (or 4 sigma) of
     the level it rose from."""
-    n = len(u)
+    n, head = len(u), max(10, len(u) // 50)
     sigma = noise_sigma(u)
-    u0, u1 = float(np.median(u[: max(10, n // 50)])), final_value(u)
+    u0, u1 = float(np.median(u[:head])), final_value(u)
     change = u1 - u0
     if abs(change) < 20.0 * sigma:
         return None
@@ -99,7 +99,7 @@ def step_start(t: np.ndarray, u: np.ndarray, tol: float = 0.05) -> float | None:
     after = smooth[k[-1]:n - w]
     if after.size and float(after.min()) < 0.5:
         return None  # back down after it rose: more than one edge
-    before = q[max(0, left[0] - max(10, n // 50)): left[0]]  # the level it rose from (a pre-step too)
+    before = q[max(0, left[0] - head): left[0]]  # the level it rose from (a pre-step too)
     base = float(np.median(before)) if before.size else 0.0
     at_rest = np.flatnonzero(np.abs(q[: left[0]] - base) <= max(0.2 * tol, 4.0 * sigma / abs(change)))
     return float(t[at_rest[-1]]) if at_rest.size else float(t[0])
